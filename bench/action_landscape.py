@@ -1,0 +1,219 @@
+"""Every action of the grid from the same post-swipe state: how many sheets does each take?
+
+    python bench/action_landscape.py --scenario book --paper printer --tilt 0 --json
+    python bench/action_landscape.py --physics both --json      # adds 'agreement'
+    python bench/action_landscape.py --table --json             # best action per paper x tilt
+
+The outcome of each action comes from the simulated physics (MJX and/or C MuJoCo); `counts`
+tallies none / one / several (dropped counts as none), `best_action` is the grid action that
+singulates with the largest margin (the centre of the widest one-sheet band in z).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenario", default="book")
+    ap.add_argument("--paper", default="printer")
+    ap.add_argument("--tilt", type=float, default=0.0)
+    ap.add_argument("--page", type=int, default=0)
+    ap.add_argument("--physics", choices=("mjx", "c", "both"), default="mjx")
+    ap.add_argument("--x64", action="store_true", help="MJX in float64")
+    ap.add_argument("--iterations", type=int, default=None, help="solver iterations (MJX)")
+    ap.add_argument("--ls-iterations", type=int, default=None)
+    ap.add_argument("--c-iterations", type=int, default=100)
+    ap.add_argument("--c-ls-iterations", type=int, default=50)
+    ap.add_argument("--closed-only", action="store_true",
+                    help="only actions that close the gripper (open ones take nothing)")
+    ap.add_argument("--coarse", action="store_true", help="x 3 x z 13 x theta 2 (quick look)")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="copies of each action in the batch (checks identical outcomes)")
+    ap.add_argument("--table", action="store_true",
+                    help="best action for each paper x tilt of the book (9 combinations)")
+    ap.add_argument("--json", action="store_true")
+    return ap.parse_args(argv)
+
+
+def make_sim_config(args):
+    from flipbot_jax import mjcf
+    from flipbot_jax.sim import SimConfig
+
+    g = mjcf.StackGeometry()
+    kw = {}
+    if args.iterations is not None:
+        kw["solver_iterations"] = args.iterations
+    if args.ls_iterations is not None:
+        kw["ls_iterations"] = args.ls_iterations
+    import dataclasses
+
+    return SimConfig(geometry=dataclasses.replace(g, **kw))
+
+
+def grid_actions(args):
+    from flipbot_jax.actions import ActionGrid
+
+    grid = ActionGrid(x_steps=3, theta_steps=2) if args.coarse else ActionGrid()
+    values = grid.all_values(closed_only=args.closed_only)
+    return grid, values
+
+
+def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
+    import jax
+    import jax.numpy as jnp
+
+    from flipbot_jax import attempt as attempt_lib
+    from flipbot_jax import swipe as swipe_lib
+    from flipbot_jax.sim import Simulator
+
+    sim = Simulator(sim_cfg)
+
+    @jax.jit
+    def run(p, acts, key):
+        m = sim.scene_model(p)
+        sw = swipe_lib.swipe(sim, m, p, key)
+        out = jax.vmap(lambda a: attempt_lib.attempt(sim, m, sw.data, p, sw.end_pose, a))(acts)
+        return sw.obs.ft, out
+
+    p = jax.tree.map(jnp.asarray, scene)
+    acts = jnp.asarray(np.repeat(actions_si, repeats, axis=0))
+    t0 = time.time()
+    ft, out = run(p, acts, jax.random.PRNGKey(key_seed))
+    jax.block_until_ready(out)
+    wall = time.time() - t0
+    moved = np.asarray(out.sheets_moved).reshape(len(actions_si), repeats)
+    modes = np.asarray(out.mode).reshape(len(actions_si), repeats)
+    return dict(moved=moved[:, 0], modes=modes[:, 0], ft=np.asarray(ft).tolist(), wall_s=wall,
+                identical=bool((moved == moved[:, :1]).all()),
+                diverged=int(np.asarray(out.diverged).sum()), device=str(jax.devices()[0]))
+
+
+def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations):
+    from flipbot_jax.cmujoco import CSimulator
+
+    c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls_iterations)
+    t0 = time.time()
+    models, states, obs, ends, _ = c.swipe([scene], np.random.default_rng(0))
+    n = len(actions_si)
+    out = c.attempt(models * n, [scene] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
+                    actions_si)
+    return dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),
+                ft=obs["ft"][0].tolist(), wall_s=time.time() - t0,
+                diverged=int(np.asarray(out.diverged).sum()))
+
+
+def summarise(values, moved):
+    counts = {"none": int((moved == 0).sum()), "one": int((moved == 1).sum()),
+              "several": int((moved >= 2).sum())}
+    return counts, best_action(values, moved)
+
+
+def best_action(values, moved):
+    """Grid action inside the widest one-sheet band along z (ties: the smallest |x|, theta)."""
+    best, best_key = None, None
+    keys = {tuple(v[[0, 2, 3]]) for v in values}
+    for x, th, close in sorted(keys):
+        sel = (values[:, 0] == x) & (values[:, 2] == th) & (values[:, 3] == close)
+        z, ok = values[sel, 1], moved[sel] == 1
+        order = np.argsort(z)
+        z, ok = z[order], ok[order]
+        run_start, run = None, 0
+        for i in range(len(z) + 1):
+            if i < len(z) and ok[i]:
+                run_start = i if run == 0 else run_start
+                run += 1
+            else:
+                if run:
+                    mid = z[run_start + (run - 1) // 2]
+                    key = (run, -abs(x), -th)
+                    if best_key is None or key > best_key:
+                        best_key, best = key, [float(x), float(mid), float(th), float(close)]
+                run = 0
+    return best
+
+
+def one_landscape(args, scenario, paper, tilt):
+    from flipbot_jax.papers import load_paper
+    from flipbot_jax.scene import nominal_scene
+
+    sim_cfg = make_sim_config(args)
+    grid, values = grid_actions(args)
+    scene = nominal_scene(scenario, load_paper(paper), tilt, page=args.page)
+    actions_si = grid.physical(values)
+    result = {"scenario": scenario, "paper": paper, "tilt": tilt, "page": args.page,
+              "n_actions": len(values)}
+    runs = {}
+    if args.physics in ("mjx", "both"):
+        runs["mjx"] = landscape_mjx(sim_cfg, scene, actions_si, args.repeats)
+    if args.physics in ("c", "both"):
+        runs["c"] = landscape_c(sim_cfg, scene, actions_si, args.c_iterations,
+                                args.c_ls_iterations)
+    for name, r in runs.items():
+        counts, best = summarise(values, r["moved"])
+        entry = {"counts": counts, "best_action": best, "wall_s": round(r["wall_s"], 2),
+                 "diverged": r["diverged"], "ft_after_swipe": r["ft"]}
+        if "identical" in r:
+            entry["identical_in_batch"] = r["identical"]
+            entry["device"] = r["device"]
+        result[name] = entry
+    main = runs.get("mjx") or runs["c"]
+    result["counts"] = result["mjx" if "mjx" in runs else "c"]["counts"]
+    result["best_action"] = result["mjx" if "mjx" in runs else "c"]["best_action"]
+    if len(runs) == 2:
+        result["agreement"] = float((runs["mjx"]["moved"].clip(0, 2)
+                                     == runs["c"]["moved"].clip(0, 2)).mean())
+        result["agreement_exact_count"] = float((runs["mjx"]["moved"] == runs["c"]["moved"]).mean())
+    result["moved"] = main["moved"].tolist()
+    result["action_values"] = values.tolist()
+    return result
+
+
+def solver_settings(args) -> dict:
+    g = make_sim_config(args).geometry
+    return {"mjx_precision": "float64" if args.x64 else "float32",
+            "mjx_iterations": g.solver_iterations, "mjx_ls_iterations": g.ls_iterations,
+            "c_iterations": args.c_iterations, "c_ls_iterations": args.c_ls_iterations,
+            "timestep_s": g.timestep_s}
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    if args.x64:
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
+    if args.table:
+        rows = []
+        for paper in ("printer", "coated", "plastic"):
+            for tilt in (0.0, 30.0, 60.0):
+                r = one_landscape(args, "book", paper, tilt)
+                rows.append({k: r[k] for k in ("paper", "tilt", "counts", "best_action")}
+                            | ({"agreement": r["agreement"]} if "agreement" in r else {}))
+                print(f"{paper:8s} {tilt:4.0f}  {r['counts']}  best {r['best_action']}",
+                      file=sys.stderr, flush=True)
+        bests = {tuple(r["best_action"]) if r["best_action"] else None for r in rows}
+        out = {"table": rows, "distinct_best_actions": len(bests),
+               "single_action_best_everywhere": len(bests) == 1,
+               "settings": solver_settings(args)}
+    else:
+        out = one_landscape(args, args.scenario, args.paper, args.tilt)
+        out["settings"] = solver_settings(args)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(json.dumps({k: v for k, v in out.items() if k not in ("moved", "action_values")},
+                         indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""The same scene, swipe and attempt on C MuJoCo (float64), batched with `mujoco.rollout`.
+
+This mirrors sim.py / swipe.py / attempt.py step for step (same MJCF, same scene mapping,
+same control schedules) so the two physics can be compared, and it serves as a CPU backend.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from flipbot_jax import depth as depth_lib
+from flipbot_jax import mjcf, outcome, schedule
+from flipbot_jax.scene import SceneMapper, SceneParams, apply_to_mjmodel
+from flipbot_jax.sim import SimConfig
+
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class CSimulator:
+    """C MuJoCo twin of `Simulator`; batches run on `nthread` CPU threads."""
+
+    def __init__(self, cfg: SimConfig = SimConfig(), nthread: int | None = None,
+                 solver_iterations: int | None = None, ls_iterations: int | None = None):
+        self.cfg = cfg
+        self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
+        if solver_iterations is not None:
+            self.mj_model.opt.iterations = solver_iterations
+        if ls_iterations is not None:
+            self.mj_model.opt.ls_iterations = ls_iterations
+        self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
+        self.nthread = nthread or os.cpu_count() or 1
+        self.datas = [mujoco.MjData(self.mj_model) for _ in range(self.nthread)]
+        self.ray_origin, self.ray_dirs = depth_lib.camera_rays(cfg.camera, cfg.geometry)
+        self.wrist_qpos = int(self.mj_model.jnt_qposadr[self.mj_model.joint("wrist_x").id])
+        self.sheet_bodies = self.mapper.ids["sheet_bodies"]
+        self.nstate = mujoco.mj_stateSize(self.mj_model, STATE_SPEC)
+        self._pool = None
+
+    def scene_model(self, p: SceneParams) -> mujoco.MjModel:
+        return apply_to_mjmodel(self.mj_model, self.mapper, p)
+
+    def _data_at(self, m: mujoco.MjModel, state: np.ndarray) -> mujoco.MjData:
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state, STATE_SPEC)
+        mujoco.mj_forward(m, d)
+        return d
+
+    def initial_state(self, m: mujoco.MjModel) -> np.ndarray:
+        d = mujoco.MjData(m)
+        d.qpos[self.wrist_qpos:self.wrist_qpos + 3] = schedule.hover_pose(self.cfg.motion)
+        d.ctrl[:] = schedule.hover_pose(self.cfg.motion)
+        mujoco.mj_forward(m, d)
+        state = np.empty(self.nstate)
+        mujoco.mj_getState(m, d, state, STATE_SPEC)
+        return state
+
+    def rollout(self, models: list, states: np.ndarray, ctrls: np.ndarray):
+        """(n, nstate) initial states, (n, T, 3) controls -> (n, T, nstate), (n, T, nsensor)."""
+        ctrls = np.ascontiguousarray(ctrls, dtype=np.float64)
+        return rollout.rollout(models, self.datas, np.ascontiguousarray(states), ctrls)
+
+    def lifts(self, m: mujoco.MjModel, state: np.ndarray, rest_z: np.ndarray) -> np.ndarray:
+        """(n_sheets,) rise of each sheet in this state."""
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state, STATE_SPEC)
+        mujoco.mj_kinematics(m, d)
+        return d.xpos[self.sheet_bodies][:, :, 2].max(axis=1) - rest_z
+
+    def depth_image(self, m: mujoco.MjModel, state: np.ndarray) -> np.ndarray:
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state, STATE_SPEC)
+        mujoco.mj_kinematics(m, d)
+        n = len(self.ray_dirs)
+        geomid, dist = np.zeros(n, np.int32), np.zeros(n)
+        mujoco.mj_multiRay(m, d, self.ray_origin, self.ray_dirs.ravel().copy(),
+                           np.array(depth_lib.GEOMGROUP, np.uint8), 1, -1, geomid, dist, None, n,
+                           self.cfg.camera.max_depth_m * 10)
+        return depth_lib.depth_from_distance(dist, self.ray_dirs, self.cfg.camera)
+
+    def diverged(self, m: mujoco.MjModel, state: np.ndarray) -> bool:
+        nq, nv = m.nq, m.nv
+        return bool(outcome.is_diverged(state[1:1 + nq], state[1 + nq:1 + nq + nv]))
+
+    # --- the swipe and the attempt, batched over scenes ---------------------------------
+    def swipe(self, scenes: list[SceneParams], rng: np.random.Generator):
+        """Swipe in each scene: returns models, post-swipe states, obs dicts, end poses, diverged."""
+        motion, cam = self.cfg.motion, self.cfg.camera
+        models = [self.scene_model(p) for p in scenes]
+        states = np.stack([self.initial_state(m) for m in models])
+        settle = np.broadcast_to(schedule.settle_controls(motion),
+                                 (len(scenes), motion.settle_steps, 3))
+        traj, _ = self.rollout(models, states, settle)
+        states = traj[:, -1]
+        ctrls, ends, depths = [], [], []
+        for m, p, s in zip(models, scenes, states):
+            depth = self.depth_image(m, s)
+            depth = depth + float(p.depth_noise_std_m) * rng.standard_normal(depth.shape)
+            surface = depth_lib.surface_estimate(depth, cam)
+            c, end = schedule.swipe_controls(surface, self.cfg.geometry.pad_radius_m,
+                                             np.asarray(p.pad_offset_m), motion)
+            ctrls.append(c), ends.append(end), depths.append(depth)
+        traj, sens = self.rollout(models, states, np.stack(ctrls))
+        states = traj[:, -1]
+        scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+        ft = sens[:, -motion.ft_average_steps:, :6].mean(axis=1)
+        ft = ft + np.array([float(p.ft_noise_std) for p in scenes])[:, None] * scale * \
+            rng.standard_normal(ft.shape)
+        diverged = np.array([self.diverged(m, s) for m, s in zip(models, states)])
+        diverged |= ~np.isfinite(ft).all(axis=1)
+        ft = np.where(diverged[:, None], 0.0, np.nan_to_num(ft))
+        obs = dict(depth=np.stack(depths).astype(np.float32), ft=ft.astype(np.float32))
+        return models, states, obs, np.stack(ends), diverged
+
+    def attempt(self, models: list, scenes: list[SceneParams], states: np.ndarray,
+                end_poses: np.ndarray, actions_si: np.ndarray) -> outcome.Outcome:
+        """Run (n, 4) actions (SI units) from the post-swipe states; outcome per attempt."""
+        motion = self.cfg.motion
+        ctrls = np.stack([schedule.act_controls(e, a, motion) for e, a in
+                          zip(end_poses, actions_si)])
+        traj, _ = self.rollout(models, states, ctrls)
+        push_end = motion.move_steps + motion.flex_steps - 1
+        finals, peaks, divs = [], [], []
+        for m, p, tr in zip(models, scenes, traj):
+            rest = self.mapper.root_positions(p)[:, 2]
+            div = self.diverged(m, tr[-1])
+            finals.append(np.zeros(len(rest)) if div else self.lifts(m, tr[-1], rest))
+            peaks.append(np.zeros(len(rest)) if div else self.lifts(m, tr[push_end], rest))
+            divs.append(div)
+        finals, peaks, divs = np.array(finals), np.array(peaks), np.array(divs)
+        moved, mode = outcome.classify(finals, peaks, actions_si[:, 3], divs,
+                                       motion.lift_threshold_m)
+        duration = self.cfg.robot_overhead_s + motion.attempt_steps * self.cfg.geometry.timestep_s
+        return outcome.Outcome(sheets_moved=moved, final_lift_m=finals, peak_lift_m=peaks,
+                               mode=mode, diverged=divs,
+                               duration_s=np.full(len(models), duration))

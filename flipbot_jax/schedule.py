@@ -1,0 +1,110 @@
+"""Gripper motion of one attempt as actuator targets, written once for NumPy and jax.numpy.
+
+Actuator targets are the wrist joints: x (m, along the sheet, 0 = free edge), z (m, height of
+the pad centre above the table), pitch (rad, positive tips the pad's spine-side edge down).
+The same functions build the controls for MJX (inside jit) and for C MuJoCo (`mujoco.rollout`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class MotionConfig:
+    """Phase lengths (physics steps) and distances (m) of the swipe and the attempt."""
+
+    hover_height_m: float = 0.06
+    edge_inset_m: float = 0.0          # pad centre this far inside the free edge (the corner)
+    settle_steps: int = 150            # sheets settle on the stack, gripper hovering
+    descend_steps: int = 100           # down to the estimated surface + tolerance
+    tolerance_m: float = 0.001         # clearance above the estimated surface
+    inflate_steps: int = 80            # pressurised finger presses into the stack
+    swipe_press_m: float = 0.0015      # how far the inflated finger presses below contact
+    rub_steps: int = 60                # the swipe: a short rub towards the spine
+    rub_m: float = 0.003
+    sense_steps: int = 40              # hold, then read the F/T sensor
+    ft_average_steps: int = 10         # F/T is the mean of the last readings
+    move_steps: int = 80               # to the pose chosen by the action
+    flex_steps: int = 200              # push towards the spine: the sheet buckles
+    flex_m: float = 0.03
+    hold_steps: int = 80               # close the fingers and hold, then count
+    lift_threshold_m: float = 0.004    # a sheet rising this much has left the stack
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name.endswith("_steps"):
+                if not isinstance(v, int) or v < 1:
+                    raise ValueError(f"motion field '{f.name}' must be a positive integer")
+            elif not np.isfinite(v):
+                raise ValueError(f"motion field '{f.name}' must be finite")
+        if self.ft_average_steps > self.sense_steps:
+            raise ValueError("motion field 'ft_average_steps' must not exceed 'sense_steps'")
+
+    @property
+    def swipe_steps(self) -> int:
+        return self.descend_steps + self.inflate_steps + self.rub_steps + self.sense_steps
+
+    @property
+    def act_steps(self) -> int:
+        return self.move_steps + self.flex_steps + self.hold_steps
+
+    @property
+    def attempt_steps(self) -> int:
+        return self.settle_steps + self.swipe_steps + self.act_steps
+
+
+def _ramp(start, end, n: int, xp):
+    """(n, 3) targets moving linearly (smoothstep in time) from start to end."""
+    s = (np.arange(1, n + 1) / n).astype(np.float64)
+    s = 3 * s**2 - 2 * s**3
+    s = xp.asarray(s)[:, None]
+    return start[None, :] * (1 - s) + end[None, :] * s
+
+
+def hover_pose(cfg: MotionConfig, xp=np):
+    return xp.asarray([-cfg.edge_inset_m, cfg.hover_height_m, 0.0])
+
+
+def settle_controls(cfg: MotionConfig, xp=np):
+    """(settle_steps, 3): hover while the sheets settle."""
+    return xp.broadcast_to(hover_pose(cfg, xp), (cfg.settle_steps, 3))
+
+
+def swipe_controls(surface_z, pad_radius: float, offset, cfg: MotionConfig, xp=np):
+    """(swipe_steps, 3) targets of the swipe, and the pose it ends at.
+
+    surface_z: estimated height of the stack top from depth (m); offset: (2,) calibration error.
+    """
+    hover = hover_pose(cfg, xp)
+    x0 = -cfg.edge_inset_m + offset[0]
+    touch_z = surface_z + pad_radius + cfg.tolerance_m + offset[1]
+    touch = xp.stack([x0, touch_z, 0.0 * touch_z])
+    pressed = touch - xp.asarray([0.0, cfg.tolerance_m + cfg.swipe_press_m, 0.0])
+    rubbed = pressed - xp.asarray([cfg.rub_m, 0.0, 0.0])
+    parts = [
+        _ramp(hover, touch, cfg.descend_steps, xp),
+        _ramp(touch, pressed, cfg.inflate_steps, xp),
+        _ramp(pressed, rubbed, cfg.rub_steps, xp),
+        xp.broadcast_to(rubbed, (cfg.sense_steps, 3)),
+    ]
+    return xp.concatenate(parts, axis=0), rubbed
+
+
+def act_controls(swipe_end, action_values, cfg: MotionConfig, xp=np):
+    """(act_steps, 3) targets of the attempt from the post-swipe pose.
+
+    action_values: (4,) x (m, positive towards the free edge), z (m, positive away from the
+    stack), theta (rad), close (0 or 1; the fingers' pinch does not change the pad path).
+    """
+    target = swipe_end + xp.stack([action_values[0], action_values[1], action_values[2]])
+    flexed = target - xp.asarray([cfg.flex_m, 0.0, 0.0])
+    parts = [
+        _ramp(swipe_end, target, cfg.move_steps, xp),
+        _ramp(target, flexed, cfg.flex_steps, xp),
+        xp.broadcast_to(flexed, (cfg.hold_steps, 3)),
+    ]
+    return xp.concatenate(parts, axis=0)

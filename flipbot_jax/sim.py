@@ -1,0 +1,96 @@
+"""The MJX simulator of one environment: scene model, rollouts, depth, outcome.
+
+Functions here are pure and act on one environment; callers vmap them (env.py) and jit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from flipbot_jax import depth as depth_lib
+from flipbot_jax import mjcf, outcome, schedule
+from flipbot_jax.scene import PhysicsConfig, SceneMapper, SceneParams
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Static configuration of the simulator (structure, mapping, motion, camera)."""
+
+    geometry: mjcf.StackGeometry = mjcf.StackGeometry()
+    physics: PhysicsConfig = PhysicsConfig()
+    motion: schedule.MotionConfig = schedule.MotionConfig()
+    camera: depth_lib.DepthCamera = depth_lib.DepthCamera()
+    robot_overhead_s: float = 10.8   # perception, approach and flip motion of the real robot
+
+
+class Simulator:
+    """Holds the compiled-in structure; every method is a pure function of its arguments."""
+
+    def __init__(self, cfg: SimConfig = SimConfig()):
+        self.cfg = cfg
+        self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
+        self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
+        self.base_model = mjx.put_model(self.mj_model, impl="jax")
+        self.ray_origin, self.ray_dirs = depth_lib.camera_rays(cfg.camera, cfg.geometry)
+        jnt = lambda n: self.mj_model.jnt_qposadr[
+            mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+        self.wrist_qpos = int(jnt("wrist_x"))
+        self.sheet_bodies = self.mapper.ids["sheet_bodies"]
+
+    # --- model and data --------------------------------------------------------------------
+    def scene_model(self, p: SceneParams) -> mjx.Model:
+        fields = self.mapper.model_fields(p, jnp)
+        gravity = fields.pop("gravity")
+        m = self.base_model
+        return m.replace(opt=m.opt.replace(gravity=gravity), **fields)
+
+    def initial_data(self, m: mjx.Model, p: SceneParams) -> mjx.Data:
+        d = mjx.make_data(m)
+        qpos = d.qpos.at[self.wrist_qpos:self.wrist_qpos + 3].set(
+            schedule.hover_pose(self.cfg.motion, jnp))
+        d = d.replace(qpos=qpos, ctrl=schedule.hover_pose(self.cfg.motion, jnp))
+        return mjx.forward(m, d)
+
+    # --- rollouts --------------------------------------------------------------------------
+    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array, rest_z: jax.Array):
+        """Step through (T, 3) actuator targets; returns final data, (T, 6) F/T, (T, K) lifts."""
+
+        def body(d, c):
+            d = mjx.step(m, d.replace(ctrl=c))
+            lifts = d.xpos[self.sheet_bodies][:, :, 2].max(axis=1) - rest_z
+            return d, (d.sensordata[:6], lifts)
+
+        with jax.named_scope("physics_rollout"):
+            d, (ft, lifts) = jax.lax.scan(body, d, ctrls)
+        return d, ft, lifts
+
+    def depth_image(self, m: mjx.Model, d: mjx.Data) -> jax.Array:
+        """(res, res) z-depth in metres of the crop around the corner."""
+        cast = lambda v: mjx.ray(m, d, jnp.asarray(self.ray_origin), v, depth_lib.GEOMGROUP)[0]
+        with jax.named_scope("depth_raycast"):
+            dist = jax.vmap(cast)(jnp.asarray(self.ray_dirs))
+        return depth_lib.depth_from_distance(dist, jnp.asarray(self.ray_dirs), self.cfg.camera,
+                                             jnp)
+
+    def rest_z(self, p: SceneParams) -> jax.Array:
+        return self.mapper.root_positions(p, jnp)[:, 2]
+
+    def diverged(self, d: mjx.Data):
+        return outcome.is_diverged(d.qpos, d.qvel, jnp)
+
+    def outcome(self, final_lift, lifts_traj, close, diverged) -> outcome.Outcome:
+        """Outcome from the sheets' rise at the end of the push and at the end of the hold."""
+        c = self.cfg.motion
+        peak = lifts_traj[c.move_steps + c.flex_steps - 1]  # at the end of the push
+        final_lift = jnp.where(diverged, 0.0, final_lift)
+        peak = jnp.where(diverged, 0.0, peak)
+        moved, mode = outcome.classify(final_lift, peak, close, diverged, c.lift_threshold_m, jnp)
+        duration = self.cfg.robot_overhead_s + c.attempt_steps * self.cfg.geometry.timestep_s
+        return outcome.Outcome(sheets_moved=moved, final_lift_m=final_lift, peak_lift_m=peak,
+                               mode=mode, diverged=diverged, duration_s=jnp.float32(duration))

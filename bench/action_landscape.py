@@ -39,6 +39,10 @@ def parse_args(argv=None):
     ap.add_argument("--coarse", action="store_true", help="x 3 x z 13 x theta 2 (quick look)")
     ap.add_argument("--repeats", type=int, default=1,
                     help="copies of each action in the batch (checks identical outcomes)")
+    ap.add_argument("--geometry", default="{}",
+                    help="JSON overrides of StackGeometry fields, e.g. '{\"solimp\": \"0.9 0.95 0.001 0.5 2\"}'")
+    ap.add_argument("--physics-config", default="{}", help="JSON overrides of PhysicsConfig")
+    ap.add_argument("--motion", default="{}", help="JSON overrides of MotionConfig")
     ap.add_argument("--table", action="store_true",
                     help="best action for each paper x tilt of the book (9 combinations)")
     ap.add_argument("--json", action="store_true")
@@ -46,10 +50,11 @@ def parse_args(argv=None):
 
 
 def make_sim_config(args):
-    from flipbot_jax import mjcf
+    from flipbot_jax import mjcf, schedule
+    from flipbot_jax.scene import PhysicsConfig
     from flipbot_jax.sim import SimConfig
 
-    g = mjcf.StackGeometry()
+    g = mjcf.StackGeometry(**json.loads(args.geometry))
     kw = {}
     if args.iterations is not None:
         kw["solver_iterations"] = args.iterations
@@ -57,7 +62,9 @@ def make_sim_config(args):
         kw["ls_iterations"] = args.ls_iterations
     import dataclasses
 
-    return SimConfig(geometry=dataclasses.replace(g, **kw))
+    return SimConfig(geometry=dataclasses.replace(g, **kw),
+                     physics=PhysicsConfig(**json.loads(args.physics_config)),
+                     motion=schedule.MotionConfig(**json.loads(args.motion)))
 
 
 def grid_actions(args):

@@ -16,6 +16,6 @@ def attempt(sim: Simulator, m: mjx.Model, d: mjx.Data, p: SceneParams, end_pose:
             action_si: jax.Array, swipe_diverged=False) -> Outcome:
     """Run the action (x m, z m, theta rad, close) from the post-swipe state; count sheets."""
     ctrls = schedule.act_controls(end_pose, action_si, sim.cfg.motion, jnp)
-    d, _, lifts = sim.rollout(m, d, ctrls, sim.rest_z(p))
+    _, _, drag = sim.rollout(m, d, ctrls)
     diverged = sim.diverged(d) | swipe_diverged
-    return sim.outcome(lifts[-1], lifts, action_si[3], diverged)
+    return sim.outcome(drag, action_si[3], diverged)

@@ -63,12 +63,13 @@ class CSimulator:
         ctrls = np.ascontiguousarray(ctrls, dtype=np.float64)
         return rollout.rollout(models, self.datas, np.ascontiguousarray(states), ctrls)
 
-    def lifts(self, m: mujoco.MjModel, state: np.ndarray, rest_z: np.ndarray) -> np.ndarray:
-        """(n_sheets,) rise of each sheet in this state."""
+    def drag(self, m: mujoco.MjModel, state: np.ndarray) -> np.ndarray:
+        """(n_sheets,) how far each sheet's outer link was dragged towards the spine (m)."""
         d = mujoco.MjData(m)
         mujoco.mj_setState(m, d, state, STATE_SPEC)
         mujoco.mj_kinematics(m, d)
-        return d.xpos[self.sheet_bodies][:, :, 2].max(axis=1) - rest_z
+        g = self.cfg.geometry
+        return (g.n_links - 1) * g.link_length_m - d.xpos[self.sheet_bodies[:, -1], 0]
 
     def depth_image(self, m: mujoco.MjModel, state: np.ndarray) -> np.ndarray:
         d = mujoco.MjData(m)
@@ -123,17 +124,17 @@ class CSimulator:
                           zip(end_poses, actions_si)])
         traj, _ = self.rollout(models, states, ctrls)
         push_end = motion.move_steps + motion.flex_steps - 1
-        finals, peaks, divs = [], [], []
-        for m, p, tr in zip(models, scenes, traj):
-            rest = self.mapper.root_positions(p)[:, 2]
+        finals, pushes, divs = [], [], []
+        zero = np.zeros(self.cfg.geometry.n_sheets)
+        for m, tr in zip(models, traj):
             div = self.diverged(m, tr[-1])
-            finals.append(np.zeros(len(rest)) if div else self.lifts(m, tr[-1], rest))
-            peaks.append(np.zeros(len(rest)) if div else self.lifts(m, tr[push_end], rest))
+            finals.append(zero if div else self.drag(m, tr[-1]))
+            pushes.append(zero if div else self.drag(m, tr[push_end]))
             divs.append(div)
-        finals, peaks, divs = np.array(finals), np.array(peaks), np.array(divs)
-        moved, mode = outcome.classify(finals, peaks, actions_si[:, 3], divs,
-                                       motion.lift_threshold_m)
+        finals, pushes, divs = np.array(finals), np.array(pushes), np.array(divs)
+        moved, mode = outcome.classify(finals, pushes, actions_si[:, 3], divs,
+                                       motion.drag_threshold_m)
         duration = self.cfg.robot_overhead_s + motion.attempt_steps * self.cfg.geometry.timestep_s
-        return outcome.Outcome(sheets_moved=moved, final_lift_m=finals, peak_lift_m=peaks,
+        return outcome.Outcome(sheets_moved=moved, final_drag_m=finals, push_drag_m=pushes,
                                mode=mode, diverged=divs,
                                duration_s=np.full(len(models), duration))

@@ -44,6 +44,7 @@ class StackGeometry:
     hinge_armature: float = 2e-6   # kg m^2: artificial inertia that conditions the light links
     slide_armature: float = 0.01   # kg, on each sheet's root slides
     contact_timeconst_s: float = 0.002
+    solimp: str = "0.95 0.99 0.0005 0.5 2"
     timestep_s: float = 0.001
     solver_iterations: int = 4
     ls_iterations: int = 6
@@ -170,7 +171,7 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
     for g1, g2, cls in _pairs(g):
         lines.append(f'    <pair name="{cls}:{g1}:{g2}" geom1="{g1}" geom2="{g2}" condim="3" '
                      f'friction="0.5 0.5 0.005 0.0001 0.0001" '
-                     f'solref="{g.contact_timeconst_s} 1" solimp="0.95 0.99 0.0005 0.5 2"/>')
+                     f'solref="{g.contact_timeconst_s} 1" solimp="{g.solimp}"/>')
     lines += [
         '  </contact>',
         '  <actuator>',

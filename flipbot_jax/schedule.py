@@ -31,7 +31,7 @@ class MotionConfig:
     flex_steps: int = 200              # push towards the spine: the sheet buckles
     flex_m: float = 0.03
     hold_steps: int = 80               # close the fingers and hold, then count
-    lift_threshold_m: float = 0.004    # a sheet rising this much has left the stack
+    drag_threshold_m: float = 0.008    # a sheet dragged this far with the finger is separated
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

@@ -58,17 +58,21 @@ class Simulator:
         return mjx.forward(m, d)
 
     # --- rollouts --------------------------------------------------------------------------
-    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array, rest_z: jax.Array):
-        """Step through (T, 3) actuator targets; returns final data, (T, 6) F/T, (T, K) lifts."""
+    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array):
+        """Step through (T, 3) actuator targets; returns final data, (T, 6) F/T, (T, K) drag."""
 
         def body(d, c):
             d = mjx.step(m, d.replace(ctrl=c))
-            lifts = d.xpos[self.sheet_bodies][:, :, 2].max(axis=1) - rest_z
-            return d, (d.sensordata[:6], lifts)
+            return d, (d.sensordata[:6], self.drag(d.xpos))
 
         with jax.named_scope("physics_rollout"):
-            d, (ft, lifts) = jax.lax.scan(body, d, ctrls)
-        return d, ft, lifts
+            d, (ft, drag) = jax.lax.scan(body, d, ctrls)
+        return d, ft, drag
+
+    def drag(self, xpos):
+        """(K,) how far each sheet's outer link was dragged towards the spine (m)."""
+        rest_x = (self.cfg.geometry.n_links - 1) * self.cfg.geometry.link_length_m
+        return rest_x - xpos[self.sheet_bodies[:, -1], 0]
 
     def depth_image(self, m: mjx.Model, d: mjx.Data) -> jax.Array:
         """(res, res) z-depth in metres of the crop around the corner."""
@@ -78,19 +82,15 @@ class Simulator:
         return depth_lib.depth_from_distance(dist, jnp.asarray(self.ray_dirs), self.cfg.camera,
                                              jnp)
 
-    def rest_z(self, p: SceneParams) -> jax.Array:
-        return self.mapper.root_positions(p, jnp)[:, 2]
-
     def diverged(self, d: mjx.Data):
         return outcome.is_diverged(d.qpos, d.qvel, jnp)
 
-    def outcome(self, final_lift, lifts_traj, close, diverged) -> outcome.Outcome:
-        """Outcome from the sheets' rise at the end of the push and at the end of the hold."""
+    def outcome(self, drag_traj, close, diverged) -> outcome.Outcome:
+        """Outcome from the sheets' drag at the end of the push and at the end of the hold."""
         c = self.cfg.motion
-        peak = lifts_traj[c.move_steps + c.flex_steps - 1]  # at the end of the push
-        final_lift = jnp.where(diverged, 0.0, final_lift)
-        peak = jnp.where(diverged, 0.0, peak)
-        moved, mode = outcome.classify(final_lift, peak, close, diverged, c.lift_threshold_m, jnp)
+        push = jnp.where(diverged, 0.0, drag_traj[c.move_steps + c.flex_steps - 1])
+        final = jnp.where(diverged, 0.0, drag_traj[-1])
+        moved, mode = outcome.classify(final, push, close, diverged, c.drag_threshold_m, jnp)
         duration = self.cfg.robot_overhead_s + c.attempt_steps * self.cfg.geometry.timestep_s
-        return outcome.Outcome(sheets_moved=moved, final_lift_m=final_lift, peak_lift_m=peak,
+        return outcome.Outcome(sheets_moved=moved, final_drag_m=final, push_drag_m=push,
                                mode=mode, diverged=diverged, duration_s=jnp.float32(duration))

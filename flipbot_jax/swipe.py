@@ -41,9 +41,8 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
     """Settle, look, touch, rub, sense. Noise comes from `key`; nothing is NaN on return."""
     motion, cam = sim.cfg.motion, sim.cfg.camera
     key_depth, key_ft = jax.random.split(key)
-    rest_z = sim.rest_z(p)
     d = sim.initial_data(m, p)
-    d, _, _ = sim.rollout(m, d, schedule.settle_controls(motion, jnp), rest_z)
+    d, _, _ = sim.rollout(m, d, schedule.settle_controls(motion, jnp))
 
     depth = sim.depth_image(m, d)
     depth = depth + p.depth_noise_std_m * jax.random.normal(key_depth, depth.shape)
@@ -51,7 +50,7 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
 
     ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
                                               p.pad_offset_m, motion, jnp)
-    d, ft, _ = sim.rollout(m, d, ctrls, rest_z)
+    d, ft, _ = sim.rollout(m, d, ctrls)
     ft = ft[-motion.ft_average_steps:].mean(axis=0)
     ft_scale = jnp.asarray([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
     ft = ft + p.ft_noise_std * ft_scale * jax.random.normal(key_ft, (6,))

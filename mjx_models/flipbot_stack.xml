@@ -3,9 +3,12 @@
   <option timestep="0.001" iterations="4" ls_iterations="6" solver="Newton" cone="pyramidal" integrator="implicitfast" gravity="0 0 -9.81">
     <flag warmstart="enable"/>
   </option>
+  <asset>
+    <material name="paper" rgba=".95 .95 .9 1"/>
+  </asset>
   <default>
     <geom contype="0" conaffinity="0" condim="3"/>
-    <joint damping="2e-5" armature="1e-05"/>
+    <joint damping="2e-5" armature="2e-06"/>
   </default>
   <worldbody>
     <geom name="table" type="plane" size="1 1 0.01" group="2"/>

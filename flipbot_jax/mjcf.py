@@ -46,8 +46,8 @@ class StackGeometry:
     contact_timeconst_s: float = 0.002
     solimp: str = "0.95 0.99 0.0005 0.5 2"
     timestep_s: float = 0.001
-    solver_iterations: int = 4
-    ls_iterations: int = 6
+    solver_iterations: int = 8
+    ls_iterations: int = 8
     neighbour_links: int = 1     # pairs between link i of a sheet and links i-n..i+n below it
     pad_links: int = 3           # outer links of each sheet the pad can touch
 
@@ -83,7 +83,8 @@ def _pairs(g: StackGeometry) -> list[tuple[str, str, str]]:
         for i in range(g.n_links):
             lo, hi = max(0, i - g.neighbour_links), min(g.n_links - 1, i + g.neighbour_links)
             for j in range(lo, hi + 1):
-                pairs.append((sheet_geom(k, i), sheet_geom(k + 1, j), "sheet_sheet"))
+                cls = "top_interface" if k == 0 else "sheet_sheet"
+                pairs.append((sheet_geom(k, i), sheet_geom(k + 1, j), cls))
     for k in range(g.n_sheets):
         for i in range(g.n_links):
             pairs.append((sheet_geom(k, i), "block", "sheet_block"))

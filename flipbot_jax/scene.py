@@ -9,8 +9,9 @@ module `xp` so the same code drives MJX (jax.numpy, traced, per env inside vmap)
 Mapping from physical properties to simulation parameters (see README):
 - sheet link mass      = density * width * link length
 - hinge stiffness      = E * width * t^3 / 12 / link length   (EI per link, elastica discretised)
-- inter-sheet friction = static friction (MuJoCo has one coefficient; slip onset decides
-                         whether a lower sheet follows)
+- inter-sheet friction = kinetic friction between the top sheet and the next (that interface
+                         slips during singulation), static friction below it (those must hold);
+                         MuJoCo has one coefficient per contact
 - sheet collision half-thickness = thickness_scale * t / 2 (geometric thickness is scaled up so
   that the pad's depth resolution is millimetres, as the soft finger's footprint is; mass and
   stiffness use the real thickness)
@@ -89,6 +90,7 @@ def _ids(m: mujoco.MjModel, g: mjcf.StackGeometry) -> dict[str, np.ndarray]:
         stack_joint=np.array(jid("stack_z")),
         finger_joint=np.array(jid("finger_z")),
         wall=np.array(gid("wall")),
+        top_pairs=np.nonzero(classes == "top_interface")[0],
         sheet_pairs=np.nonzero(classes == "sheet_sheet")[0],
         block_pairs=np.nonzero(classes == "sheet_block")[0],
         pad_pairs=np.nonzero(classes == "pad_sheet")[0],
@@ -185,9 +187,13 @@ class SceneMapper:
         dof_damping = _set(xp.asarray(self.base_dof_damping), bend,
                            ph.hinge_damping_ratio * k_hinge, xp)
 
+        # MuJoCo has one friction coefficient per contact: the top interface, where the finger
+        # makes the top sheet slip over the next, gets the kinetic one; the interfaces below,
+        # which must hold for a clean singulation, get the static one.
         mu = p.static_friction
         fr = xp.asarray(self.base_pair_friction)
-        for idx, value in ((ids["sheet_pairs"], mu), (ids["block_pairs"], mu),
+        for idx, value in ((ids["top_pairs"], p.kinetic_friction),
+                           (ids["sheet_pairs"], mu), (ids["block_pairs"], mu),
                            (ids["pad_pairs"], ph.pad_friction), (ids["padblock_pairs"], mu)):
             fr = _set(fr, (idx, 0), value, xp)
             fr = _set(fr, (idx, 1), value, xp)

@@ -17,7 +17,8 @@ class MotionConfig:
     """Phase lengths (physics steps) and distances (m) of the swipe and the attempt."""
 
     hover_height_m: float = 0.06
-    edge_inset_m: float = 0.0          # pad centre this far inside the free edge (the corner)
+    edge_inset_m: float = 0.0          # attempt: pad centre this far inside the free edge
+    swipe_inset_m: float = 0.008       # swipe: pad centre this far inside the edge, on the top sheet
     settle_steps: int = 150            # sheets settle on the stack, gripper hovering
     descend_steps: int = 100           # down to the estimated surface + tolerance
     tolerance_m: float = 0.001         # clearance above the estimated surface
@@ -80,7 +81,7 @@ def swipe_controls(surface_z, pad_radius: float, offset, cfg: MotionConfig, xp=n
     surface_z: estimated height of the stack top from depth (m); offset: (2,) calibration error.
     """
     hover = hover_pose(cfg, xp)
-    x0 = -cfg.edge_inset_m + offset[0]
+    x0 = -cfg.swipe_inset_m + offset[0]
     touch_z = surface_z + pad_radius + cfg.tolerance_m + offset[1]
     touch = xp.stack([x0, touch_z, 0.0 * touch_z])
     pressed = touch - xp.asarray([0.0, cfg.tolerance_m + cfg.swipe_press_m, 0.0])
@@ -100,7 +101,10 @@ def act_controls(swipe_end, action_values, cfg: MotionConfig, xp=np):
     action_values: (4,) x (m, positive towards the free edge), z (m, positive away from the
     stack), theta (rad), close (0 or 1; the fingers' pinch does not change the pad path).
     """
-    target = swipe_end + xp.stack([action_values[0], action_values[1], action_values[2]])
+    # x is measured from the attempt's nominal pose at the corner, z and theta from the swipe's end
+    back_to_corner = cfg.swipe_inset_m + cfg.rub_m - cfg.edge_inset_m
+    target = swipe_end + xp.stack([back_to_corner + action_values[0], action_values[1],
+                                   action_values[2]])
     flexed = target - xp.asarray([cfg.flex_m, 0.0, 0.0])
     parts = [
         _ramp(swipe_end, target, cfg.move_steps, xp),

@@ -1,6 +1,6 @@
 <mujoco model="flipbot_stack">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" iterations="4" ls_iterations="6" solver="Newton" cone="pyramidal" integrator="implicitfast" gravity="0 0 -9.81">
+  <option timestep="0.001" iterations="8" ls_iterations="8" solver="Newton" cone="pyramidal" integrator="implicitfast" gravity="0 0 -9.81">
     <flag warmstart="enable"/>
   </option>
   <asset>
@@ -146,22 +146,22 @@
     </body>
   </worldbody>
   <contact>
-    <pair name="sheet_sheet:sheet0_geom0:sheet1_geom0" geom1="sheet0_geom0" geom2="sheet1_geom0" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom0:sheet1_geom1" geom1="sheet0_geom0" geom2="sheet1_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom1:sheet1_geom0" geom1="sheet0_geom1" geom2="sheet1_geom0" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom1:sheet1_geom1" geom1="sheet0_geom1" geom2="sheet1_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom1:sheet1_geom2" geom1="sheet0_geom1" geom2="sheet1_geom2" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom2:sheet1_geom1" geom1="sheet0_geom2" geom2="sheet1_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom2:sheet1_geom2" geom1="sheet0_geom2" geom2="sheet1_geom2" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom2:sheet1_geom3" geom1="sheet0_geom2" geom2="sheet1_geom3" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom3:sheet1_geom2" geom1="sheet0_geom3" geom2="sheet1_geom2" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom3:sheet1_geom3" geom1="sheet0_geom3" geom2="sheet1_geom3" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom3:sheet1_geom4" geom1="sheet0_geom3" geom2="sheet1_geom4" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom4:sheet1_geom3" geom1="sheet0_geom4" geom2="sheet1_geom3" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom4:sheet1_geom4" geom1="sheet0_geom4" geom2="sheet1_geom4" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom4:sheet1_geom5" geom1="sheet0_geom4" geom2="sheet1_geom5" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom5:sheet1_geom4" geom1="sheet0_geom5" geom2="sheet1_geom4" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-    <pair name="sheet_sheet:sheet0_geom5:sheet1_geom5" geom1="sheet0_geom5" geom2="sheet1_geom5" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom0:sheet1_geom0" geom1="sheet0_geom0" geom2="sheet1_geom0" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom0:sheet1_geom1" geom1="sheet0_geom0" geom2="sheet1_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom1:sheet1_geom0" geom1="sheet0_geom1" geom2="sheet1_geom0" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom1:sheet1_geom1" geom1="sheet0_geom1" geom2="sheet1_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom1:sheet1_geom2" geom1="sheet0_geom1" geom2="sheet1_geom2" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom2:sheet1_geom1" geom1="sheet0_geom2" geom2="sheet1_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom2:sheet1_geom2" geom1="sheet0_geom2" geom2="sheet1_geom2" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom2:sheet1_geom3" geom1="sheet0_geom2" geom2="sheet1_geom3" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom3:sheet1_geom2" geom1="sheet0_geom3" geom2="sheet1_geom2" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom3:sheet1_geom3" geom1="sheet0_geom3" geom2="sheet1_geom3" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom3:sheet1_geom4" geom1="sheet0_geom3" geom2="sheet1_geom4" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom4:sheet1_geom3" geom1="sheet0_geom4" geom2="sheet1_geom3" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom4:sheet1_geom4" geom1="sheet0_geom4" geom2="sheet1_geom4" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom4:sheet1_geom5" geom1="sheet0_geom4" geom2="sheet1_geom5" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom5:sheet1_geom4" geom1="sheet0_geom5" geom2="sheet1_geom4" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+    <pair name="top_interface:sheet0_geom5:sheet1_geom5" geom1="sheet0_geom5" geom2="sheet1_geom5" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
     <pair name="sheet_sheet:sheet1_geom0:sheet2_geom0" geom1="sheet1_geom0" geom2="sheet2_geom0" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
     <pair name="sheet_sheet:sheet1_geom0:sheet2_geom1" geom1="sheet1_geom0" geom2="sheet2_geom1" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>
     <pair name="sheet_sheet:sheet1_geom1:sheet2_geom0" geom1="sheet1_geom1" geom2="sheet2_geom0" condim="3" friction="0.5 0.5 0.005 0.0001 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"/>

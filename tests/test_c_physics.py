@@ -1,0 +1,71 @@
+"""The singulation landscape comes from the physics (C MuJoCo, float64): cheap enough for CI."""
+
+import numpy as np
+import pytest
+
+from flipbot_jax import cmujoco, papers, scene
+from flipbot_jax.sim import SimConfig
+
+
+@pytest.fixture(scope="module")
+def csim():
+    return cmujoco.CSimulator(SimConfig(), solver_iterations=100, ls_iterations=50)
+
+
+def sweep_z(csim, paper, tilt, x_mm, z_mm, scenario="book"):
+    p = scene.nominal_scene(scenario, papers.load_paper(paper), tilt)
+    models, states, obs, ends, div = csim.swipe([p], np.random.default_rng(0))
+    assert not div.any()
+    acts = np.array([[x_mm * 1e-3, z * 1e-3, 0.0, 1.0] for z in z_mm])
+    n = len(acts)
+    out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
+    assert not out.diverged.any()
+    return out.sheets_moved, obs
+
+
+def test_shallow_moves_nothing_band_takes_one_deep_takes_several(csim):
+    moved, _ = sweep_z(csim, "coated", 0.0, -4.0, [3, 1, -2])
+    assert moved.tolist() == [0, 1, 2]
+
+
+def test_printer_band(csim):
+    moved, _ = sweep_z(csim, "printer", 0.0, 0.0, [3, 2, 0, -1])
+    assert moved[0] == 0 and moved[1] == 0
+    assert (moved[2:] == 1).all()
+
+
+def test_multi_sheet_failures_grow_with_tilt(csim):
+    zs = [-2, -3, -4, -5, -6]
+    several = {}
+    for tilt in (0.0, 60.0):
+        moved = np.concatenate([sweep_z(csim, "printer", tilt, x, zs)[0] for x in (-4.0, 4.0)])
+        several[tilt] = int((moved >= 2).sum())
+    assert several[60.0] > several[0.0], several
+
+
+def test_open_gripper_takes_nothing(csim):
+    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
+    models, states, obs, ends, _ = csim.swipe([p], np.random.default_rng(0))
+    out = csim.attempt(models, [p], states, ends, np.array([[0.0, -0.001, 0.0, 0.0]]))
+    assert out.sheets_moved[0] == 0
+
+
+def test_ft_differs_between_papers(csim):
+    fts = {}
+    for paper in ("printer", "coated", "plastic"):
+        _, obs = sweep_z(csim, paper, 0.0, 0.0, [3])
+        fts[paper] = obs["ft"][0]
+    for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
+        assert np.abs(fts[a] - fts[b]).max() > 5e-3, (a, b, fts)
+
+
+def test_all_scenarios_run_and_depth_sees_the_stack(csim):
+    for scenario in ("book", "box", "single"):
+        p = scene.nominal_scene(scenario, papers.PRINTER, 30.0)
+        _, _, obs, _, div = csim.swipe([p], np.random.default_rng(1))
+        assert not div.any()
+        depth = obs["depth"][0]
+        assert depth.shape == (60, 60) and np.isfinite(depth).all()
+        centre = depth[26:34, 22:30]
+        expected = csim.cfg.camera.height_m - csim.mapper.surface_height(p)
+        assert abs(float(np.median(centre)) - float(expected)) < 1.5e-3

@@ -1,0 +1,132 @@
+"""Paper types, scene parameters, action grid: values and clear errors on bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flipbot_jax import actions, mjcf, papers, scene, schedule
+
+
+def test_builtin_papers_match_table_ii():
+    p = papers.PRINTER
+    assert (p.static_friction, p.kinetic_friction, p.youngs_modulus_gpa, p.density_gsm,
+            p.thickness_mm) == (0.462, 0.417, 2.84, 102.5, 0.096)
+    assert papers.load_paper("coated").thickness_mm == 0.057
+    assert papers.load_paper("plastic").density_gsm == 385.4
+    # EI = E w t^3 / 12
+    assert p.bending_stiffness(0.1) == pytest.approx(2.84e9 * 0.1 * (0.096e-3) ** 3 / 12)
+
+
+def test_user_paper_from_json(tmp_path):
+    f = tmp_path / "card.json"
+    f.write_text(json.dumps(dict(name="card", static_friction=0.5, kinetic_friction=0.4,
+                                 youngs_modulus_gpa=3.0, density_gsm=200.0, thickness_mm=0.2)))
+    assert papers.load_paper(str(f)).name == "card"
+
+
+@pytest.mark.parametrize("bad, field", [
+    (dict(static_friction=-1.0), "static_friction"),
+    (dict(thickness_mm="thin"), "thickness_mm"),
+    (dict(density_gsm=float("nan")), "density_gsm"),
+])
+def test_bad_paper_field_named(tmp_path, bad, field):
+    data = dict(name="x", static_friction=0.5, kinetic_friction=0.4, youngs_modulus_gpa=3.0,
+                density_gsm=200.0, thickness_mm=0.2) | bad
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=field):
+        papers.load_paper(str(f))
+
+
+def test_missing_extra_and_malformed_paper_files(tmp_path):
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(dict(name="x")))
+    with pytest.raises(ValueError, match="missing field"):
+        papers.load_paper(str(f))
+    f.write_text(json.dumps(dict(name="x", static_friction=0.5, kinetic_friction=0.4,
+                                 youngs_modulus_gpa=3.0, density_gsm=200.0, thickness_mm=0.2,
+                                 colour="red")))
+    with pytest.raises(ValueError, match="colour"):
+        papers.load_paper(str(f))
+    f.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        papers.load_paper(str(f))
+    with pytest.raises(ValueError, match="unknown paper 'cardboard'"):
+        papers.load_paper("cardboard")
+
+
+def test_tilt_and_scenario_errors():
+    with pytest.raises(ValueError, match="tilt"):
+        scene.nominal_scene("book", papers.PRINTER, 80.0)
+    with pytest.raises(ValueError, match="tilt"):
+        scene.nominal_scene("book", papers.PRINTER, -1.0)
+    with pytest.raises(ValueError, match="scenario"):
+        scene.nominal_scene("shelf", papers.PRINTER, 0.0)
+    with pytest.raises(ValueError, match="page"):
+        scene.nominal_scene("book", papers.PRINTER, 0.0, page=60)
+
+
+def test_action_grid_snapping_and_bounds():
+    grid = actions.ActionGrid()
+    axes = grid.axes()
+    assert len(axes[0]) == 7 and len(axes[1]) == 13 and len(axes[2]) == 4
+    v = grid.snap(np.array([[-1.0, 1.0, -1.0, 1.0], [0.05, -0.04, 0.4, -0.2], [9, -9, 9, 9]]))
+    np.testing.assert_allclose(v[0], [-6, 6, 0, 1])
+    np.testing.assert_allclose(v[1], [0, 0, 2, 0])
+    np.testing.assert_allclose(v[2], [6, -6, 3, 1])   # out-of-range actions are clipped
+    np.testing.assert_allclose(grid.snap(grid.to_unit(grid.all_values())), grid.all_values())
+    assert grid.all_values().shape == (7 * 13 * 4 * 2, 4)
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(x_mm=(6.0, -6.0)), "x_mm"), (dict(z_steps=0), "z_steps"),
+    (dict(theta_deg=(0.0, float("inf"))), "theta_deg"), (dict(x_steps=2.5), "x_steps"),
+])
+def test_bad_grid_named(kw, field):
+    with pytest.raises(ValueError, match=field):
+        actions.ActionGrid(**kw)
+
+
+def test_action_shape_checked():
+    with pytest.raises(ValueError, match="shape"):
+        actions.check_action(np.zeros(3))
+    with pytest.raises(ValueError, match="shape"):
+        actions.check_action(np.zeros((2, 5)), (2,))
+    actions.check_action(np.zeros((2, 4)), (2,))
+
+
+def test_bad_geometry_and_motion_named():
+    with pytest.raises(ValueError, match="n_links"):
+        mjcf.StackGeometry(n_links=0)
+    with pytest.raises(ValueError, match="flex_steps"):
+        schedule.MotionConfig(flex_steps=0)
+
+
+def test_scene_mapping_follows_the_physics():
+    """Mass, bending stiffness, friction, tilt and stack height land in the model fields."""
+    import mujoco
+
+    g = mjcf.StackGeometry()
+    m = mujoco.MjModel.from_xml_string(mjcf.build_xml(g))
+    mapper = scene.SceneMapper(m, g)
+    p = scene.nominal_scene("book", papers.PLASTIC, 30.0, page=10)
+    f = mapper.model_fields(p)
+    ll = g.link_length_m
+    link = mapper.ids["sheet_bodies"][0, 1]
+    assert f["body_mass"][link] == pytest.approx(385.4e-3 * g.width_m * ll)
+    dof = mapper.ids["bend_dofs"][0, 0]
+    ei = 1.54e9 * g.width_m * (0.151e-3) ** 3 / 12
+    assert f["jnt_stiffness"][m.dof_jntid[dof]] == pytest.approx(ei / ll)
+    assert f["pair_friction"][mapper.ids["top_pairs"][0], 0] == pytest.approx(0.259)
+    assert f["pair_friction"][mapper.ids["sheet_pairs"][0], 0] == pytest.approx(0.334)
+    np.testing.assert_allclose(f["gravity"], 9.81 * np.array([-0.5, 0, -np.sqrt(3) / 2]))
+    # fewer pages left -> a lower, stiffer stack
+    q = scene.nominal_scene("book", papers.PLASTIC, 30.0, page=40)
+    assert mapper.stack_height(q) < mapper.stack_height(p)
+    assert mapper.stack_stiffness(q) > mapper.stack_stiffness(p)
+
+
+def test_committed_mjcf_is_current():
+    """mjx_models/flipbot_stack.xml is what the generator writes (python -m flipbot_jax.mjcf)."""
+    assert (mjcf.MODELS_DIR / "flipbot_stack.xml").read_text() == mjcf.build_xml()

@@ -1,0 +1,52 @@
+"""A fixed-shape replay buffer on the device: pure insert / sample."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+
+@struct.dataclass
+class Batch:
+    depth: Any    # (n, res, res) float16, m
+    ft: Any       # (n, 6)
+    action: Any   # (n, 4) in [-1, 1]
+    reward: Any   # (n,)
+
+
+@struct.dataclass
+class ReplayBuffer:
+    data: Batch
+    position: Any   # next slot to write
+    size: Any       # filled slots
+
+    @classmethod
+    def create(cls, capacity: int, depth_shape: tuple[int, int]) -> "ReplayBuffer":
+        data = Batch(depth=jnp.zeros((capacity,) + tuple(depth_shape), jnp.float16),
+                     ft=jnp.zeros((capacity, 6)), action=jnp.zeros((capacity, 4)),
+                     reward=jnp.zeros((capacity,)))
+        return cls(data=data, position=jnp.int32(0), size=jnp.int32(0))
+
+    @property
+    def capacity(self) -> int:
+        return self.data.reward.shape[0]
+
+    def insert(self, depth, ft, action, reward, valid) -> "ReplayBuffer":
+        """Write the rows where valid is True, in order, at the ring position."""
+        cap = self.capacity
+        valid = valid.astype(jnp.int32)
+        offset = jnp.cumsum(valid) - 1
+        idx = jnp.where(valid > 0, (self.position + offset) % cap, cap)  # cap = dropped
+        put = lambda buf, x: buf.at[idx].set(x.astype(buf.dtype), mode="drop")
+        data = Batch(depth=put(self.data.depth, depth), ft=put(self.data.ft, ft),
+                     action=put(self.data.action, action), reward=put(self.data.reward, reward))
+        n = valid.sum()
+        return ReplayBuffer(data=data, position=(self.position + n) % cap,
+                            size=jnp.minimum(self.size + n, cap))
+
+    def sample(self, key: jax.Array, n: int) -> Batch:
+        idx = jax.random.randint(key, (n,), 0, jnp.maximum(self.size, 1))
+        return jax.tree.map(lambda x: x[idx], self.data)

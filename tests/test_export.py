@@ -1,0 +1,155 @@
+"""The NumPy-only export: parity with the JAX policy, safety of loading and acting."""
+
+import hashlib
+import io
+import json
+import shutil
+import subprocess
+import sys
+import venv
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from flipbot_jax import export as export_lib
+from flipbot_jax.actions import ActionGrid
+from flipbot_jax.sac import SAC, SACConfig
+from flipbot_jax.training import PRESETS
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    cfg = PRESETS["tiny"]
+    sac = SAC(SACConfig(hidden=(32, 32), latent=16), (60, 60))
+    state = sac.init(jax.random.PRNGKey(3), 16)
+    # a normaliser that is not the identity
+    feats = jax.random.normal(jax.random.PRNGKey(4), (50, 60, 60)) * 0.002 + 0.24
+    ft = jax.random.normal(jax.random.PRNGKey(5), (50, 6)) * 0.2
+    state = sac.observe(state, feats, ft, jnp.zeros((50, 4)), jnp.zeros(50), jnp.ones(50, bool))
+    out = tmp_path_factory.mktemp("export") / "policy"
+    export_lib.export_policy(sac, state, cfg, out)
+    sys.path.insert(0, str(out))
+    import flipbot_policy  # noqa: E402
+
+    sys.path.remove(str(out))
+    return sac, state, out, flipbot_policy
+
+
+def random_obs(key, n):
+    k1, k2, k3 = jax.random.split(key, 3)
+    depth = 0.24 + 0.004 * jax.random.normal(k1, (n, 60, 60)) + 0.01 * jax.random.uniform(k2, (n, 1, 1))
+    ft = jax.random.normal(k3, (n, 6)) * jnp.array([0.3, 0.05, 0.3, 0.01, 0.02, 0.01])
+    return np.asarray(depth), np.asarray(ft)
+
+
+def test_parity_on_random_and_simulated_observations(exported):
+    sac, state, out, mod = exported
+    policy = mod.Policy.load(out)
+    grid = ActionGrid()
+    depth, ft = random_obs(jax.random.PRNGKey(7), 1000)
+    # simulated observations: swipes on C MuJoCo scenes of every scenario and paper
+    from flipbot_jax.cmujoco import CSimulator
+    from flipbot_jax.papers import BUILTIN_PAPERS
+    from flipbot_jax.scene import nominal_scene
+    from flipbot_jax.sim import SimConfig
+
+    csim = CSimulator(SimConfig())
+    scenes = [nominal_scene(s, BUILTIN_PAPERS[p], t, ft_noise_std=0.002, depth_noise_std_m=3e-4)
+              for s in ("book", "box", "single") for p in BUILTIN_PAPERS for t in (0.0, 30.0, 60.0)]
+    scenes = (scenes * 4)[:100]
+    _, _, obs, _, _ = csim.swipe(scenes, np.random.default_rng(0))
+    depth = np.concatenate([depth, obs["depth"]])
+    ft = np.concatenate([ft, obs["ft"]])
+    jax_pre = np.asarray(sac.act(state, jnp.asarray(depth, jnp.float32), jnp.asarray(ft, jnp.float32),
+                                 None, deterministic=True))
+    jax_grid = grid.snap(jax_pre)
+    np_pre = np.stack([policy.pre_grid(d, f) for d, f in zip(depth, ft)])
+    assert np.abs(np_pre - jax_pre).max() < 1e-5
+    np_grid = np.array([[a.x_mm, a.z_mm, a.theta_deg, float(a.close)]
+                        for a in (policy.act(d, f) for d, f in zip(depth, ft))])
+    np.testing.assert_array_equal(np_grid, jax_grid)
+    lo = np.array([-6, -6, 0, 0]); hi = np.array([6, 6, 3, 1])
+    assert (np_grid >= lo).all() and (np_grid <= hi).all()
+
+
+def _rewrite(out, tmp_path, arrays, pickle=False):
+    dst = tmp_path / "tampered"
+    shutil.copytree(out, dst)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays, allow_pickle=pickle) if pickle else np.savez(buf, **arrays)
+    blob = buf.getvalue()
+    (dst / "weights.npz").write_bytes(blob)
+    m = json.loads((dst / "manifest.json").read_text())
+    m["weights_sha256"] = hashlib.sha256(blob).hexdigest()
+    (dst / "manifest.json").write_text(json.dumps(m))
+    return dst
+
+
+def test_tampered_weights_refused(exported, tmp_path):
+    _, _, out, mod = exported
+    dst = tmp_path / "t"
+    shutil.copytree(out, dst)
+    blob = bytearray((dst / "weights.npz").read_bytes())
+    blob[-40] ^= 0xFF
+    (dst / "weights.npz").write_bytes(bytes(blob))
+    with pytest.raises(mod.PolicyError, match="SHA-256"):
+        mod.Policy.load(dst)
+
+
+def test_pickled_missing_nonfinite_and_wrong_shape_arrays_refused(exported, tmp_path):
+    _, _, out, mod = exported
+    with np.load(out / "weights.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    bad = dict(arrays)
+    bad["normalizer/mean"] = np.array([{"evil": 1}], dtype=object)
+    with pytest.raises(mod.PolicyError, match="pickled"):
+        mod.Policy.load(_rewrite(out, tmp_path / "a", bad))
+    bad = dict(arrays)
+    del bad["normalizer/std"]
+    with pytest.raises(mod.PolicyError, match="missing"):
+        mod.Policy.load(_rewrite(out, tmp_path / "b", bad))
+    bad = dict(arrays)
+    bad["normalizer/std"] = bad["normalizer/std"].copy()
+    bad["normalizer/std"][0] = np.nan
+    with pytest.raises(mod.PolicyError, match="non-finite"):
+        mod.Policy.load(_rewrite(out, tmp_path / "c", bad))
+    bad = dict(arrays)
+    bad["normalizer/std"] = np.ones(8)
+    with pytest.raises(mod.PolicyError, match="shape"):
+        mod.Policy.load(_rewrite(out, tmp_path / "d", bad))
+
+
+def test_bad_inputs_refused(exported):
+    _, _, out, mod = exported
+    policy = mod.Policy.load(out)
+    depth, ft = np.full((60, 60), 0.24), np.zeros(6)
+    policy.act(depth, ft)
+    with pytest.raises(mod.PolicyError, match="shape"):
+        policy.act(np.zeros((59, 60)), ft)
+    with pytest.raises(mod.PolicyError, match="shape"):
+        policy.act(depth, np.zeros(5))
+    d = depth.copy(); d[3, 3] = np.nan
+    with pytest.raises(mod.PolicyError, match="non-finite"):
+        policy.act(d, ft)
+    with pytest.raises(mod.PolicyError, match="non-finite"):
+        policy.act(depth, np.array([0, 0, np.inf, 0, 0, 0]))
+    with pytest.raises(mod.PolicyError, match="fz"):
+        policy.act(depth, np.array([0, 0, 150.0, 0, 0, 0]))
+    with pytest.raises(mod.PolicyError, match="range"):
+        policy.act(np.full((60, 60), -0.1), ft)
+
+
+def test_module_runs_with_numpy_only(exported, tmp_path):
+    _, _, out, _ = exported
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, with_pip=True, system_site_packages=False)
+    py = env_dir / "bin" / "python"
+    subprocess.run([str(py), "-m", "pip", "install", "-q", "numpy"], check=True, timeout=300)
+    code = ("import sys, numpy as np; sys.path.insert(0, sys.argv[1]); import flipbot_policy as fp;"
+            "p = fp.Policy.load(sys.argv[1]); a = p.act(np.full((60, 60), 0.24), np.zeros(6));"
+            "import importlib.util as u; assert u.find_spec('jax') is None; print(a)")
+    r = subprocess.run([str(py), "-c", code, str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "Action(" in r.stdout

@@ -1,0 +1,60 @@
+"""The SAC learner on a contextual bandit with a known optimum; keys are never reused."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from flipbot_jax.sac import SAC, SACConfig
+
+
+def test_sac_solves_a_contextual_bandit():
+    """Context = mean depth (two stacks); the rewarded action's first coordinate flips sign."""
+    sac = SAC(SACConfig(batch_size=128, hidden=(64, 64), latent=32, learning_rate=3e-3), (4, 4))
+    state = sac.init(jax.random.PRNGKey(0), 4096)
+
+    def reward(depth, action):
+        ctx = depth.mean(axis=(-2, -1)) > 0.2
+        good = jnp.where(ctx, action[:, 0] > 0.3, action[:, 0] < -0.3)
+        return good.astype(jnp.float32)
+
+    @jax.jit
+    def iteration(state, key):
+        k_ctx, k_act = jax.random.split(key)
+        ctx = jax.random.bernoulli(k_ctx, 0.5, (64,))
+        depth = jnp.where(ctx, 0.25, 0.15)[:, None, None] * jnp.ones((64, 4, 4))
+        ft = jnp.zeros((64, 6))
+        action = sac.act(state, depth, ft, k_act)
+        state = sac.observe(state, depth, ft, action, reward(depth, action), jnp.ones(64, bool))
+        state, metrics = sac.update_many(state, 8)
+        return state, metrics
+
+    for i in range(60):
+        state, metrics = iteration(state, jax.random.PRNGKey(100 + i))
+    depth = jnp.stack([jnp.full((4, 4), 0.25), jnp.full((4, 4), 0.15)])
+    a = sac.act(state, depth, jnp.zeros((2, 6)), None, deterministic=True)
+    assert float(a[0, 0]) > 0.3 and float(a[1, 0]) < -0.3, a
+    assert np.isfinite(float(metrics["critic_loss"]))
+
+
+def test_update_consumes_keys_and_actions_differ():
+    sac = SAC(SACConfig(batch_size=4, hidden=(8,), latent=4), (2, 2))
+    state = sac.init(jax.random.PRNGKey(0), 16)
+    depth, ft = jnp.zeros((3, 2, 2)), jnp.zeros((3, 6))
+    state = sac.observe(state, depth, ft, jnp.zeros((3, 4)), jnp.zeros(3), jnp.ones(3, bool))
+    s1, _ = sac.update(state)
+    s2, _ = sac.update(s1)
+    assert not np.array_equal(np.asarray(state.key), np.asarray(s1.key))
+    assert not np.array_equal(np.asarray(s1.key), np.asarray(s2.key))
+    a = sac.act(state, depth, ft, jax.random.PRNGKey(1))
+    assert len({tuple(np.round(np.asarray(r), 6)) for r in a}) == 3   # per-env noise differs
+
+
+def test_replay_keeps_invalid_rows_out():
+    sac = SAC(SACConfig(batch_size=2, hidden=(8,), latent=4), (2, 2))
+    state = sac.init(jax.random.PRNGKey(0), 8)
+    valid = jnp.array([True, False, True])
+    state = sac.observe(state, jnp.ones((3, 2, 2)), jnp.ones((3, 6)), jnp.ones((3, 4)),
+                        jnp.array([1.0, 5.0, 1.0]), valid)
+    assert int(state.buffer.size) == 2
+    assert float(state.buffer.data.reward.max()) == 1.0
+    assert float(state.normalizer.count) > 1.9

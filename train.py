@@ -1,0 +1,78 @@
+"""Train the Flipbot policy.
+
+    python train.py                          # preset 'cpu': C MuJoCo physics, JAX learner
+    python train.py --preset gpu --out runs/gpu
+    python train.py --resume runs/cpu        # continue from the newest finished checkpoint
+    python train.py --set sac.learning_rate=1e-3 --set num_envs=32
+    python train.py --no-prop                # the Flipbot-w/o prop ablation
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import sys
+from pathlib import Path
+
+
+def parse_set(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = ast.literal_eval(v)
+        except (ValueError, SyntaxError):
+            out[k.strip()] = v
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--preset", default="cpu", help="cpu | gpu | tiny")
+    ap.add_argument("--out", default=None, help="output folder (default runs/PRESET)")
+    ap.add_argument("--resume", default=None, metavar="OUT", help="resume the run in OUT")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config field (dotted for nested: sac.batch_size=128)")
+    ap.add_argument("--no-prop", action="store_true", help="zeros in place of F/T")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--sweep", default=None, help="a sweep TOML file (see README)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+
+    from flipbot_jax import training
+
+    try:
+        if args.preset not in training.PRESETS:
+            raise ValueError(f"unknown preset {args.preset!r}: use one of {sorted(training.PRESETS)}")
+        overrides = parse_set(args.set)
+        if args.no_prop:
+            overrides["sac.no_prop"] = True
+        if args.seed is not None:
+            overrides["seed"] = args.seed
+        cfg = training.with_overrides(training.PRESETS[args.preset], overrides)
+        if args.sweep:
+            raise ValueError("--sweep is not available yet in this version")
+    except ValueError as err:
+        print(f"train.py: error: {err}", file=sys.stderr)
+        return 2
+    out = Path(args.resume or args.out or f"runs/{args.preset}{'_no_prop' if args.no_prop else ''}")
+    if args.resume:
+        cfg_path = out / "config.json"
+        if not cfg_path.exists():
+            print(f"train.py: error: {out} holds no config.json to resume", file=sys.stderr)
+            return 2
+        saved = training.TrainConfig.from_dict(json.loads(cfg_path.read_text()))
+        cfg = training.with_overrides(saved, overrides)
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=1))
+    summary = training.train(cfg, out, resume=bool(args.resume), progress=not args.no_progress)
+    print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -75,9 +75,14 @@ def grid_actions(args):
     return grid, values
 
 
-def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
+_COMPILED = {}
+
+
+def _mjx_runner(sim_cfg):
+    """One compiled program per simulator config: the scene is traced, so it serves them all."""
+    if sim_cfg in _COMPILED:
+        return _COMPILED[sim_cfg]
     import jax
-    import jax.numpy as jnp
 
     from flipbot_jax import attempt as attempt_lib
     from flipbot_jax import swipe as swipe_lib
@@ -92,6 +97,15 @@ def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
         out = jax.vmap(lambda a: attempt_lib.attempt(sim, m, sw.data, p, sw.end_pose, a))(acts)
         return sw.obs.ft, out
 
+    _COMPILED[sim_cfg] = run
+    return run
+
+
+def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
+    import jax
+    import jax.numpy as jnp
+
+    run = _mjx_runner(sim_cfg)
     p = jax.tree.map(jnp.asarray, scene)
     acts = jnp.asarray(np.repeat(actions_si, repeats, axis=0))
     t0 = time.time()

@@ -221,6 +221,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
     """Run (or resume) training into `out`; returns a summary dict."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    t_init = time.time()
     trainer = Trainer(cfg)
     manager = ckpt_lib.manager(out / "checkpoints", cfg.keep_checkpoints)
     key = jax.random.PRNGKey(cfg.seed)
@@ -234,6 +235,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
         env_state = trainer.env.restore(env_saved) if cfg.backend == "c" else env_saved
         start_it, attempts = counters["iteration"], counters["attempts"]
         robot_s, wall_offset = counters["robot_s"], counters["wall_s"]
+    init_s = time.time() - t_init
     metrics_path = out / "metrics.csv"
     rows = _read_rows(metrics_path, start_it) if resume else []
     writer = _tensorboard(out)
@@ -280,6 +282,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
         writer.close()
     plot_learning_curve(rows, out / "learning_curve.png")
     summary = dict(iterations=len(rows), attempts=attempts, robot_hours=robot_s / 3600.0,
+                   init_s=init_s,
                    wall_s=rows[-1]["wall_s"] if rows else 0.0,
                    final_success_rate=float(np.mean([r["success_rate"] for r in rows[-5:]]))
                    if rows else 0.0)

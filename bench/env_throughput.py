@@ -85,8 +85,10 @@ def main(argv=None):
         "diverged_fraction": diverged / attempts,
         "success_rate_random_actions": float(jnp.mean(info.reward)),
     }
+    print(json.dumps(out), file=sys.stderr, flush=True)  # the MJX figures, before the C run
     if not args.skip_c:
         out.update(c_mujoco_throughput(sim_cfg, args.c_batch))
+        out["mjx_over_c"] = out["physics_steps_per_s"] / out["c_mujoco_steps_per_s"]
     print(json.dumps(out) if args.json else json.dumps(out, indent=1))
 
 
@@ -110,7 +112,7 @@ def c_mujoco_throughput(sim_cfg, batch=None):
     act = schedule.act_controls(end, np.array([0.0, -0.001, 0.0, 1.0]), motion)
     ctrls = np.concatenate([settle, sw, act])[None].repeat(batch, 0)
     states = state[None].repeat(batch, 0)
-    c.rollout([m] * batch, states[:2], ctrls[:2])  # warm the pool
+    c.rollout([m] * 2, states[:2], ctrls[:2])  # warm the pool
     t0 = time.time()
     c.rollout([m] * batch, states, ctrls)
     wall = time.time() - t0

@@ -35,11 +35,19 @@ def test_printer_band(csim):
 
 
 def test_multi_sheet_failures_grow_with_tilt(csim):
-    zs = [-2, -3, -4, -5, -6]
+    """Over a coarse grid of closing actions, printer paper takes several sheets more often at 60."""
+    from flipbot_jax.actions import ActionGrid
+
+    grid = ActionGrid(x_steps=3, theta_steps=2)
+    acts = grid.physical(grid.all_values(closed_only=True))
     several = {}
     for tilt in (0.0, 60.0):
-        moved = np.concatenate([sweep_z(csim, "printer", tilt, x, zs)[0] for x in (-4.0, 4.0)])
-        several[tilt] = int((moved >= 2).sum())
+        p = scene.nominal_scene("book", papers.PRINTER, tilt)
+        models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
+        n = len(acts)
+        out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
+                           acts)
+        several[tilt] = int((out.sheets_moved >= 2).sum())
     assert several[60.0] > several[0.0], several
 
 

@@ -45,6 +45,25 @@ def _env_tree(env_state):
     return env_state
 
 
+def _flat(tree) -> dict:
+    """{path: leaf} without zero-size leaves (orbax cannot store them; MJX data has some)."""
+    out = {}
+    for path, leaf in jax.tree_util.tree_leaves_with_path(tree):
+        if np.size(leaf) > 0:
+            name = "".join(c if c.isalnum() else "_" for c in jax.tree_util.keystr(path))
+            out[name.strip("_")] = leaf
+    return out
+
+
+def _unflat(flat: dict, template):
+    paths_leaves, treedef = jax.tree_util.tree_flatten_with_path(template)
+    leaves = []
+    for path, leaf in paths_leaves:
+        name = "".join(c if c.isalnum() else "_" for c in jax.tree_util.keystr(path)).strip("_")
+        leaves.append(flat[name] if np.size(leaf) > 0 else leaf)
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
 def _finite(tree) -> bool:
     for x in jax.tree.leaves(tree):
         a = np.asarray(x)
@@ -60,7 +79,7 @@ def save(mgr: ocp.CheckpointManager, step: int, learner, env_state, cfg, counter
                 format="flipbot_jax/1")
     mgr.save(step, args=ocp.args.Composite(
         learner=ocp.args.StandardSave(learner),
-        env=ocp.args.StandardSave(_env_tree(env_state)),
+        env=ocp.args.StandardSave(_flat(_env_tree(env_state))),
         meta=ocp.args.JsonSave(meta)))
     mgr.wait_until_finished()
 
@@ -91,13 +110,14 @@ def restore_latest(mgr: ocp.CheckpointManager, learner_template, env_template, c
     if meta.get("format") != "flipbot_jax/1":
         raise ValueError(f"checkpoint {step} is not a flipbot_jax checkpoint")
     check_config(meta["config"], cfg.to_dict())
+    env_template = _env_tree(env_template)
     restored = mgr.restore(step, args=ocp.args.Composite(
         learner=ocp.args.StandardRestore(learner_template),
-        env=ocp.args.StandardRestore(_env_tree(env_template))))
+        env=ocp.args.StandardRestore(_flat(env_template))))
     learner = restored["learner"]
     if not _finite(learner):
         raise ValueError(f"checkpoint {step} holds non-finite values")
-    return learner, restored["env"], meta["counters"]
+    return learner, _unflat(restored["env"], env_template), meta["counters"]
 
 
 def read_meta(checkpoint_dir: Path, step: int | None = None) -> tuple[dict, int]:

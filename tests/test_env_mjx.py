@@ -106,3 +106,19 @@ def test_mjx_matches_c_mujoco_on_a_short_rollout(env):
     assert err[slide].max() < 2e-4, err[slide].max()      # metres (slides)
     assert err[~slide].max() < 2e-2, err[~slide].max()    # radians (hinges)
     np.testing.assert_allclose(np.asarray(ft_mjx)[-1, [0, 2]], sens[0, -1, [0, 2]], atol=0.02)
+
+
+def test_mjx_env_state_checkpoint_roundtrip(env, compiled, tmp_path):
+    """The whole MJX env state (physics data included) survives an orbax save and restore."""
+    from flipbot_jax import checkpoint as ckpt_lib
+    from flipbot_jax.training import PRESETS
+
+    reset_to, _ = compiled
+    s = reset_to(fixed_scenes([("box", "coated", 30.0)] * 4), jax.random.PRNGKey(5))
+    learner = {"w": jnp.ones(3)}
+    mgr = ckpt_lib.manager(tmp_path / "ck", 2)
+    ckpt_lib.save(mgr, 1, learner, s, PRESETS["tiny"], {"iteration": 1})
+    _, restored, counters = ckpt_lib.restore_latest(mgr, learner, s, PRESETS["tiny"])
+    assert counters["iteration"] == 1
+    for a, b in zip(jax.tree.leaves(s), jax.tree.leaves(restored)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

@@ -214,16 +214,21 @@ def main(argv=None):
 
         jax.config.update("jax_enable_x64", True)
     if args.table:
-        rows = []
+        rows, ones = [], []
         for paper in ("printer", "coated", "plastic"):
             for tilt in (0.0, 30.0, 60.0):
                 r = one_landscape(args, "book", paper, tilt)
+                ones.append(np.array(r["moved"]) == 1)
                 rows.append({k: r[k] for k in ("paper", "tilt", "counts", "best_action")}
                             | ({"agreement": r["agreement"]} if "agreement" in r else {}))
                 print(f"{paper:8s} {tilt:4.0f}  {r['counts']}  best {r['best_action']}",
                       file=sys.stderr, flush=True)
         bests = {tuple(r["best_action"]) if r["best_action"] else None for r in rows}
+        mean_one = np.mean(ones, axis=0)
+        values = np.array(r["action_values"])
         out = {"table": rows, "distinct_best_actions": len(bests),
+               "best_fixed_action_overall": values[int(np.argmax(mean_one))].tolist(),
+               "best_fixed_action_mean_success": float(mean_one.max()),
                "single_action_best_everywhere": len(bests) == 1,
                "settings": solver_settings(args)}
     else:

@@ -39,8 +39,8 @@ def _actor_layers(actor_params) -> tuple[list[str], dict]:
         ordered.append((f"mlp/dense{i}", mlp[f"Dense_{i}"]))
     for name, layer in ordered:
         layers.append(name)
-        arrays[f"{name}/kernel"] = np.asarray(layer["kernel"], dtype=np.float64)
-        arrays[f"{name}/bias"] = np.asarray(layer["bias"], dtype=np.float64)
+        arrays[f"{name}/kernel"] = np.asarray(layer["kernel"], dtype=np.float32)
+        arrays[f"{name}/bias"] = np.asarray(layer["bias"], dtype=np.float32)
     return layers, arrays
 
 
@@ -51,8 +51,8 @@ def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGri
     if sac.cfg.encoder != "pooled":
         raise ValueError("export supports the 'pooled' encoder only")
     layers, arrays = _actor_layers(jax.device_get(learner.actor_params))
-    arrays["normalizer/mean"] = np.asarray(learner.normalizer.mean, dtype=np.float64)
-    arrays["normalizer/std"] = np.asarray(learner.normalizer.std, dtype=np.float64)
+    arrays["normalizer/mean"] = np.asarray(learner.normalizer.mean, dtype=np.float32)
+    arrays["normalizer/std"] = np.asarray(learner.normalizer.std, dtype=np.float32)
     for k, a in arrays.items():
         if not np.isfinite(a).all():
             raise ValueError(f"refusing to export: array {k} holds non-finite values")

@@ -102,12 +102,13 @@ class Policy:
             raise PolicyError(f"depth crop must have shape {self.depth_shape}, got {depth.shape}")
         if ft.shape != (6,):
             raise PolicyError(f"ft must have shape (6,), got {ft.shape}")
-        if not np.isfinite(depth).all():
+        d_min, d_max = depth.min(), depth.max()   # NaN or inf anywhere shows in these
+        if not (math.isfinite(d_min) and math.isfinite(d_max)):
             raise PolicyError("depth crop holds non-finite values")
         if not np.isfinite(ft).all():
             raise PolicyError("ft holds non-finite values")
         lo, hi = self.depth_range
-        if depth.min() < lo or depth.max() > hi:
+        if d_min < lo or d_max > hi:
             raise PolicyError(f"depth crop outside the camera's range [{lo}, {hi}] m")
         over = np.abs(ft) > self.ft_range
         if over.any():
@@ -121,7 +122,8 @@ class Policy:
         depth, ft = self.check_inputs(depth, ft)
         if self.no_prop:
             ft = np.zeros(6)
-        x = np.concatenate([[depth.mean()], ft])
+        # float32 throughout, as the trained network ran
+        x = np.concatenate([[depth.mean()], ft]).astype(np.float32)
         x = np.clip((x - self.norm_mean) / self.norm_std, -self.clip, self.clip)
         n = len(self.layers)
         for i, (w, b) in enumerate(self.layers):
@@ -129,7 +131,7 @@ class Policy:
             if i < n - 1:
                 x = np.maximum(x, 0.0)
         mean = x[: len(x) // 2]
-        return np.tanh(mean)
+        return np.tanh(mean).astype(np.float64)
 
     def act(self, depth, ft) -> Action:
         a = self.pre_grid(depth, ft)

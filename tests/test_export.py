@@ -153,3 +153,20 @@ def test_module_runs_with_numpy_only(exported, tmp_path):
     r = subprocess.run([str(py), "-c", code, str(out)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "Action(" in r.stdout
+
+
+def test_eval_and_robot_loop_run_the_exported_module(exported, capsys):
+    """eval.py --policy ... --physics c and the example controller loop, on C MuJoCo."""
+    import eval as eval_cli
+    from examples import robot_loop
+
+    _, _, out, _ = exported
+    assert eval_cli.main(["--policy", str(out), "--physics", "c", "--scenario", "single",
+                          "--paper", "coated", "--tilt", "30", "--single-attempts", "3",
+                          "--batch", "1", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rows[0]["attempts"] == 3 and rows[0]["method"] == "exported"
+    assert 0.0 <= rows[0]["sr_low"] <= rows[0]["sr"] <= rows[0]["sr_high"] <= 1.0
+    assert robot_loop.main([str(out), "--attempts", "2"]) == 0
+    assert "success rate" in capsys.readouterr().out
+    assert eval_cli.main(["--policy", str(out), "--tilt", "80"]) == 2

@@ -1,0 +1,116 @@
+"""Evaluate policies on the paper's protocols in simulation (C MuJoCo physics).
+
+    python eval.py --policy EXPORT_DIR --physics c          # the exported NumPy policy
+    python eval.py --checkpoint OUT --scenario book --paper printer --tilt 0 --json
+    python eval.py --policy EXPORT_DIR --paper my_paper.json --tilt 45
+
+Prints rows {scenario, paper, tilt, method, sr, sr_low, sr_high, pph, attempts} (95% Wilson
+interval; PPH = successful flips per hour of simulated robot time plus measured inference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--policy", default=None, help="an export folder (NumPy policy)")
+    ap.add_argument("--checkpoint", default=None, help="a training run folder (JAX policy)")
+    ap.add_argument("--physics", choices=("c",), default="c",
+                    help="physics of the evaluation loop (C MuJoCo, float64)")
+    ap.add_argument("--scenario", action="append", default=None)
+    ap.add_argument("--paper", action="append", default=None, help="name or JSON paper file")
+    ap.add_argument("--tilt", action="append", type=float, default=None)
+    ap.add_argument("--single-attempts", type=int, default=100)
+    ap.add_argument("--batch", type=int, default=4, help="stacks evaluated in parallel per scene")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    from flipbot_jax.papers import load_paper
+    from flipbot_jax.scene import scenario_index, validate_tilt
+
+    try:
+        if not args.policy and not args.checkpoint:
+            raise ValueError("give --policy EXPORT_DIR and/or --checkpoint OUT")
+        scenarios = args.scenario or ["book", "box", "single"]
+        for s in scenarios:
+            scenario_index(s)
+        papers = [load_paper(p) for p in (args.paper or ["printer", "coated", "plastic"])]
+        tilts = [validate_tilt(t) for t in (args.tilt or [0.0, 30.0, 60.0])]
+        methods = []
+        if args.policy:
+            methods.append(("exported", numpy_policy(Path(args.policy))))
+        if args.checkpoint:
+            methods.append(("flipbot", jax_policy(Path(args.checkpoint))))
+    except ValueError as err:
+        print(f"eval.py: error: {err}", file=sys.stderr)
+        return 2
+
+    from tqdm import tqdm
+
+    from flipbot_jax.cmujoco import CSimulator
+    from flipbot_jax.evaluation import run_protocol
+    from flipbot_jax.sim import SimConfig
+
+    csim = CSimulator(SimConfig())
+    rows = []
+    jobs = [(m, s, p, t) for m in methods for s in scenarios for p in papers for t in tilts]
+    for (name, policy), scenario, paper, tilt in tqdm(jobs, desc="scenes", disable=args.json):
+        res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
+                           args.single_attempts, args.batch)
+        rows.append(res.row())
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        for r in rows:
+            print(f"{r['method']:9s} {r['scenario']:7s} {r['paper']:8s} {r['tilt']:4.0f}  "
+                  f"SR {100 * r['sr']:5.1f}% [{100 * r['sr_low']:.0f}, {100 * r['sr_high']:.0f}]"
+                  f"  PPH {r['pph']:5.0f}  ({r['attempts']} attempts)")
+    return 0
+
+
+def numpy_policy(folder: Path):
+    """The exported module, loaded from its folder; returns a batch policy in grid values."""
+    import importlib.util
+
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location("flipbot_policy", folder / "flipbot_policy.py")
+    if spec is None or not (folder / "flipbot_policy.py").exists():
+        raise ValueError(f"{folder} holds no flipbot_policy.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["flipbot_policy"] = mod
+    spec.loader.exec_module(mod)
+    try:
+        policy = mod.Policy.load(folder)
+    except mod.PolicyError as err:
+        raise ValueError(str(err)) from None
+
+    def act(depth, ft):
+        out = []
+        for d, f in zip(depth, ft):
+            a = policy.act(d, f)
+            out.append([a.x_mm, a.z_mm, a.theta_deg, float(a.close)])
+        return np.array(out)
+
+    return act
+
+
+def jax_policy(run: Path):
+    """The deterministic JAX policy of a run's newest checkpoint (via a fresh export)."""
+    import tempfile
+
+    from flipbot_jax.export import export_checkpoint
+
+    folder = Path(tempfile.mkdtemp()) / "policy"
+    export_checkpoint(run / "checkpoints", folder)
+    return numpy_policy(folder)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""An example controller loop for the real robot, runnable against the C MuJoCo scene.
+
+Where the robot plugs in: `Robot.depth_crop()` (the wrist camera's 60x60 crop, metres),
+`Robot.swipe()` (descend, pressurise, rub, return the F/T reading: N and N*m, sensor frame),
+`Robot.execute(action)` (move, flip and report how many sheets moved: the robot's own check,
+page numbers by OCR in the paper). `SimulatedRobot` implements them with C MuJoCo; only NumPy
+and the exported module are needed by the loop itself.
+
+    python examples/robot_loop.py EXPORT_DIR [--attempts 20] [--paper printer] [--tilt 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def load_policy(folder: Path):
+    spec = importlib.util.spec_from_file_location("flipbot_policy", folder / "flipbot_policy.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["flipbot_policy"] = mod
+    spec.loader.exec_module(mod)
+    return mod.Policy.load(folder)
+
+
+class SimulatedRobot:
+    """Stand-in robot: a book in C MuJoCo. Replace these three methods on the real robot."""
+
+    def __init__(self, paper: str, tilt: float, seed: int = 0):
+        sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+        from flipbot_jax.cmujoco import CSimulator
+        from flipbot_jax.papers import load_paper
+        from flipbot_jax.sim import SimConfig
+
+        self.csim = CSimulator(SimConfig(), nthread=1)
+        self.paper, self.tilt, self.page = load_paper(paper), tilt, 0
+        self.rng = np.random.default_rng(seed)
+        self._pending = None
+
+    def depth_crop(self) -> np.ndarray:
+        from flipbot_jax.scene import nominal_scene
+
+        scene = nominal_scene("book", self.paper, self.tilt, page=self.page, ft_noise_std=0.002,
+                              depth_noise_std_m=3e-4)
+        self._pending = (scene,) + tuple(self.csim.swipe([scene], self.rng))
+        return self._pending[3]["depth"][0]
+
+    def swipe(self) -> np.ndarray:
+        return self._pending[3]["ft"][0]
+
+    def execute(self, action) -> int:
+        scene, models, states, _, ends, _ = self._pending
+        si = np.array([[action.x_mm * 1e-3, action.z_mm * 1e-3, np.deg2rad(action.theta_deg),
+                        float(action.close)]])
+        moved = int(self.csim.attempt(models, [scene], states, ends, si).sheets_moved[0])
+        self.page += moved
+        return moved
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("export_dir")
+    ap.add_argument("--attempts", type=int, default=20)
+    ap.add_argument("--paper", default="printer")
+    ap.add_argument("--tilt", type=float, default=0.0)
+    args = ap.parse_args(argv)
+    policy = load_policy(Path(args.export_dir))
+    robot = SimulatedRobot(args.paper, args.tilt)
+    successes = 0
+    for i in range(args.attempts):
+        depth = robot.depth_crop()          # 1. look
+        ft = robot.swipe()                  # 2. swipe and sense
+        action = policy.act(depth, ft)      # 3. decide (raises on bad readings)
+        moved = robot.execute(action)       # 4. act, flip, check
+        successes += moved == 1
+        print(f"attempt {i + 1:3d}: x {action.x_mm:+.0f} mm z {action.z_mm:+.0f} mm "
+              f"theta {action.theta_deg:.0f} deg close {action.close} -> {moved} sheet(s)")
+    print(f"success rate {successes / args.attempts:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -20,8 +20,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--policy", default=None, help="an export folder (NumPy policy)")
     ap.add_argument("--checkpoint", default=None, help="a training run folder (JAX policy)")
-    ap.add_argument("--physics", choices=("c",), default="c",
-                    help="physics of the evaluation loop (C MuJoCo, float64)")
+    ap.add_argument("--physics", action="append", choices=("c", "mjx"), default=None,
+                    help="physics of the evaluation loop: c (C MuJoCo float64, no JAX in the "
+                         "loop; default) and/or mjx; give twice for both side by side")
     ap.add_argument("--scenario", action="append", default=None)
     ap.add_argument("--paper", action="append", default=None, help="name or JSON paper file")
     ap.add_argument("--tilt", action="append", type=float, default=None)
@@ -59,16 +60,27 @@ def main(argv=None) -> int:
 
     csim = CSimulator(SimConfig())
     rows = []
-    jobs = [(m, s, p, t) for m in methods for s in scenarios for p in papers for t in tilts]
-    for (name, policy), scenario, paper, tilt in tqdm(jobs, desc="scenes", disable=args.json):
-        res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
-                           args.single_attempts, args.batch)
-        rows.append(res.row())
+    physics = args.physics or ["c"]
+    jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
+            for ph in physics]
+    for (name, policy), scenario, paper, tilt, ph in tqdm(jobs, desc="scenes", disable=args.json):
+        if ph == "c":
+            res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
+                               args.single_attempts, args.batch)
+        else:
+            from flipbot_jax.evaluation import run_protocol_mjx
+
+            ref = paper.name if paper.name in ("printer", "coated", "plastic") else None
+            if ref is None:
+                raise SystemExit("eval.py: error: --physics mjx takes built-in paper names")
+            res = run_protocol_mjx(policy, name, scenario, ref, tilt, args.seed,
+                                   args.single_attempts, args.batch)
+        rows.append(res.row() | {"physics": ph})
     if args.json:
         print(json.dumps(rows))
     else:
         for r in rows:
-            print(f"{r['method']:9s} {r['scenario']:7s} {r['paper']:8s} {r['tilt']:4.0f}  "
+            print(f"{r['method']:9s} {r['physics']:3s} {r['scenario']:7s} {r['paper']:8s} {r['tilt']:4.0f}  "
                   f"SR {100 * r['sr']:5.1f}% [{100 * r['sr_low']:.0f}, {100 * r['sr_high']:.0f}]"
                   f"  PPH {r['pph']:5.0f}  ({r['attempts']} attempts)")
     return 0

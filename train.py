@@ -38,7 +38,6 @@ def main(argv=None) -> int:
                     help="override a config field (dotted for nested: sac.batch_size=128)")
     ap.add_argument("--no-prop", action="store_true", help="zeros in place of F/T")
     ap.add_argument("--seed", type=int, default=None)
-    ap.add_argument("--sweep", default=None, help="a sweep TOML file (see README)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
 
@@ -53,8 +52,6 @@ def main(argv=None) -> int:
         if args.seed is not None:
             overrides["seed"] = args.seed
         cfg = training.with_overrides(training.PRESETS[args.preset], overrides)
-        if args.sweep:
-            raise ValueError("--sweep is not available yet in this version")
     except ValueError as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2

@@ -90,3 +90,45 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
                 done[i] = True
     return SceneResult(scenario, paper.name, tilt, method, int(attempts.sum()), successes,
                        robot_s, infer_s)
+
+
+def run_protocol_mjx(policy, method: str, scenario: str, paper_name: str, tilt: float, seed: int,
+                     single_attempts: int = 100, batch: int = 4, sim_cfg=None,
+                     _cache: dict = {}) -> SceneResult:
+    """The same protocol with MJX physics (JAX env); the policy still gets NumPy arrays."""
+    import jax
+
+    from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
+    from flipbot_jax.sim import SimConfig
+
+    sim_cfg = sim_cfg or SimConfig()
+    dist = SceneDistribution(scenarios=(scenario,), papers=(paper_name,), tilts_deg=(tilt,),
+                             tilt_jitter_deg=0.0, property_noise=0.0)
+    env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=dist))
+    key = (sim_cfg, batch)
+    if key not in _cache:   # scenes are traced: one compiled reset / step per batch size
+        _cache[key] = (jax.jit(env.batch_reset_to), jax.jit(env.batch_step))
+    reset_to, step = _cache[key]
+    k = jax.random.PRNGKey(seed)
+    k_scene, k_reset = jax.random.split(k)
+    scenes = jax.vmap(env.sample_scene)(jax.random.split(k_scene, batch))
+    state = reset_to(scenes, k_reset)
+    n_pages = DEFAULT_PAGES[scenario]
+    limit = single_attempts if scenario == "single" else 4 * n_pages
+    live = np.ones(batch, bool)
+    attempts, successes, robot_s, infer_s = np.zeros(batch, int), 0, 0.0, 0.0
+    while live.any():
+        obs = jax.device_get(state.swipe.obs)
+        t = time.perf_counter()
+        values = np.asarray(policy(np.asarray(obs.depth), np.asarray(obs.ft)), dtype=np.float64)
+        infer_s += time.perf_counter() - t
+        action = np.asarray(env.cfg.grid.to_unit(values))
+        state, info = step(state, action)
+        info = jax.device_get(info)
+        successes += int((np.asarray(info.reward) * live).sum())
+        robot_s += float((np.asarray(info.duration_s) * live).sum())
+        attempts += live
+        finished = np.asarray(info.stack_done) | (attempts >= limit)
+        live &= ~finished
+    return SceneResult(scenario, paper_name, tilt, method, int(attempts.sum()), successes,
+                       robot_s, infer_s)

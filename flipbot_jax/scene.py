@@ -30,7 +30,7 @@ import numpy as np
 from flax import struct
 
 from flipbot_jax import mjcf
-from flipbot_jax.papers import BUILTIN_PAPERS, RELATIVE_STD, Paper
+from flipbot_jax.papers import RELATIVE_STD, Paper
 
 SCENARIOS = ("book", "box", "single")
 PAPER_NUMERIC = ("static_friction", "kinetic_friction", "youngs_modulus_gpa", "density_gsm",
@@ -211,11 +211,6 @@ class SceneMapper:
                     dof_damping=dof_damping, pair_friction=fr,
                     gravity=self.gravity(p, xp))
 
-    def initial_qpos(self, p: SceneParams, xp=np):
-        """qpos at rest (all joints 0: sheets flat at their root, wrist hovering)."""
-        return xp.zeros(self.geometry.n_sheets * (self.geometry.n_links + 2) + 5)
-
-
 
 def _set(array, index, value, xp):
     """array with array[index] = value, for NumPy (copy) and jax.numpy alike."""
@@ -284,7 +279,3 @@ def stack_scenes(scenes: list[SceneParams]) -> SceneParams:
     import jax
 
     return jax.tree.map(lambda *xs: np.stack(xs), *scenes)
-
-
-def papers_by_name(names) -> list[Paper]:
-    return [BUILTIN_PAPERS[n] for n in names]

@@ -20,6 +20,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--policy", default=None, help="an export folder (NumPy policy)")
     ap.add_argument("--checkpoint", default=None, help="a training run folder (JAX policy)")
+    ap.add_argument("--fixed-action", default=None, metavar="X,Z,THETA,CLOSE",
+                    help="also evaluate one fixed grid action (mm, mm, deg, 0/1) as method 'fixed'")
     ap.add_argument("--physics", action="append", choices=("c", "mjx"), default=None,
                     help="physics of the evaluation loop: c (C MuJoCo float64, no JAX in the "
                          "loop; default) and/or mjx; give twice for both side by side")
@@ -36,8 +38,8 @@ def main(argv=None) -> int:
     from flipbot_jax.scene import scenario_index, validate_tilt
 
     try:
-        if not args.policy and not args.checkpoint:
-            raise ValueError("give --policy EXPORT_DIR and/or --checkpoint OUT")
+        if not args.policy and not args.checkpoint and not args.fixed_action:
+            raise ValueError("give --policy EXPORT_DIR, --checkpoint OUT or --fixed-action")
         scenarios = args.scenario or ["book", "box", "single"]
         for s in scenarios:
             scenario_index(s)
@@ -48,6 +50,8 @@ def main(argv=None) -> int:
             methods.append(("exported", numpy_policy(Path(args.policy))))
         if args.checkpoint:
             methods.append(("flipbot", jax_policy(Path(args.checkpoint))))
+        if args.fixed_action:
+            methods.append(("fixed", fixed_policy(args.fixed_action)))
     except ValueError as err:
         print(f"eval.py: error: {err}", file=sys.stderr)
         return 2
@@ -84,6 +88,25 @@ def main(argv=None) -> int:
                   f"SR {100 * r['sr']:5.1f}% [{100 * r['sr_low']:.0f}, {100 * r['sr_high']:.0f}]"
                   f"  PPH {r['pph']:5.0f}  ({r['attempts']} attempts)")
     return 0
+
+
+def fixed_policy(text: str):
+    """The same grid action for every observation."""
+    import numpy as np
+
+    from flipbot_jax.actions import ActionGrid
+
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise ValueError(f"--fixed-action must be four numbers X,Z,THETA,CLOSE, got {text!r}") from None
+    if values.shape != (4,):
+        raise ValueError(f"--fixed-action must be four numbers X,Z,THETA,CLOSE, got {text!r}")
+    grid = ActionGrid()
+    snapped = grid.snap(grid.to_unit(values))
+    if not np.allclose(snapped, values):
+        raise ValueError(f"--fixed-action {text} is not on the action grid {grid.axes()}")
+    return lambda depth, ft: np.broadcast_to(values, (len(depth), 4))
 
 
 def numpy_policy(folder: Path):

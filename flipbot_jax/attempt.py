@@ -18,4 +18,4 @@ def attempt(sim: Simulator, m: mjx.Model, d: mjx.Data, p: SceneParams, end_pose:
     ctrls = schedule.act_controls(end_pose, action_si, sim.cfg.motion, jnp)
     _, _, drag = sim.rollout(m, d, ctrls)
     diverged = sim.diverged(d) | swipe_diverged
-    return sim.outcome(drag, action_si[3], diverged)
+    return sim.outcome(drag, action_si[3], diverged, sim.mapper.present_sheets(p, jnp))

@@ -126,10 +126,11 @@ class CSimulator:
         push_end = motion.move_steps + motion.flex_steps - 1
         finals, pushes, divs = [], [], []
         zero = np.zeros(self.cfg.geometry.n_sheets)
-        for m, tr in zip(models, traj):
+        for m, p, tr in zip(models, scenes, traj):
             div = self.diverged(m, tr[-1])
-            finals.append(zero if div else self.drag(m, tr[-1]))
-            pushes.append(zero if div else self.drag(m, tr[push_end]))
+            present = self.mapper.present_sheets(p)
+            finals.append(zero if div else np.where(present, self.drag(m, tr[-1]), 0.0))
+            pushes.append(zero if div else np.where(present, self.drag(m, tr[push_end]), 0.0))
             divs.append(div)
         finals, pushes, divs = np.array(finals), np.array(pushes), np.array(divs)
         moved, mode = outcome.classify(finals, pushes, actions_si[:, 3], divs,

@@ -66,7 +66,7 @@ class PhysicsConfig:
     stack_compliance_n: float = 10.0   # stack stiffness = this / stack height (N/m with height in m)
     max_stack_stiffness: float = 3000.0
     box_wall_gap_m: float = 0.002
-    park_y_m: float = 1.0              # lower sheets of the single scene are parked aside
+    park_y_m: float = 0.3              # lower sheets of the single scene are parked aside, on the table
     hinge_damping_ratio: float = 0.02  # hinge damping in seconds (d = ratio * k)
     spine_play_m: float = 1e-5         # the book's root slides are limited to +-this
 
@@ -147,6 +147,11 @@ class SceneMapper:
         y = xp.where(single & (xp.arange(K) > 0), self.physics.park_y_m, 0.0)
         x = xp.zeros(K)
         return xp.stack([x, y, z], axis=-1)
+
+    def present_sheets(self, p: SceneParams, xp=np):
+        """(K,) which dynamic sheets belong to the scene (the single scene has one)."""
+        k = xp.arange(self.geometry.n_sheets)
+        return (k == 0) | (p.scenario != 2)
 
     def surface_height(self, p: SceneParams, xp=np):
         """Nominal height of the top sheet's upper surface (m)."""

@@ -85,11 +85,15 @@ class Simulator:
     def diverged(self, d: mjx.Data):
         return outcome.is_diverged(d.qpos, d.qvel, jnp)
 
-    def outcome(self, drag_traj, close, diverged) -> outcome.Outcome:
-        """Outcome from the sheets' drag at the end of the push and at the end of the hold."""
+    def outcome(self, drag_traj, close, diverged, present) -> outcome.Outcome:
+        """Outcome from the sheets' drag at the end of the push and at the end of the hold.
+
+        present: (K,) the sheets of the scene (the single scene's parked sheets never count).
+        """
         c = self.cfg.motion
-        push = jnp.where(diverged, 0.0, drag_traj[c.move_steps + c.flex_steps - 1])
-        final = jnp.where(diverged, 0.0, drag_traj[-1])
+        keep = present & ~diverged
+        push = jnp.where(keep, drag_traj[c.move_steps + c.flex_steps - 1], 0.0)
+        final = jnp.where(keep, drag_traj[-1], 0.0)
         moved, mode = outcome.classify(final, push, close, diverged, c.drag_threshold_m, jnp)
         duration = self.cfg.robot_overhead_s + c.attempt_steps * self.cfg.geometry.timestep_s
         return outcome.Outcome(sheets_moved=moved, final_drag_m=final, push_drag_m=push,

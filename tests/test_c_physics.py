@@ -77,3 +77,17 @@ def test_all_scenarios_run_and_depth_sees_the_stack(csim):
         centre = depth[26:34, 22:30]
         expected = csim.cfg.camera.height_m - csim.mapper.surface_height(p)
         assert abs(float(np.median(centre)) - float(expected)) < 1.5e-3
+
+
+def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
+    from flipbot_jax.actions import ActionGrid
+
+    grid = ActionGrid(x_steps=3, theta_steps=2)
+    acts = grid.physical(grid.all_values(closed_only=True))
+    p = scene.nominal_scene("single", papers.PRINTER, 0.0)
+    models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
+    n = len(acts)
+    out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
+    assert not div.any() and not out.diverged.any()
+    assert out.sheets_moved.max() == 1 and (out.sheets_moved == 1).sum() > 0
+    assert (out.sheets_moved == 0).sum() > 0   # too shallow still moves nothing

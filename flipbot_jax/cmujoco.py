@@ -82,6 +82,12 @@ class CSimulator:
                            self.cfg.camera.max_depth_m * 10)
         return depth_lib.depth_from_distance(dist, self.ray_dirs, self.cfg.camera)
 
+    @staticmethod
+    def _was_reset(traj: np.ndarray) -> np.ndarray:
+        """(n,) C MuJoCo resets the data of an unstable simulation: its time jumps back."""
+        t = traj[:, :, 0]
+        return (np.diff(t, axis=1) < 0).any(axis=1)
+
     def diverged(self, m: mujoco.MjModel, state: np.ndarray) -> bool:
         nq, nv = m.nq, m.nv
         return bool(outcome.is_diverged(state[1:1 + nq], state[1 + nq:1 + nq + nv]))
@@ -105,13 +111,14 @@ class CSimulator:
                                              np.asarray(p.pad_offset_m), motion)
             ctrls.append(c), ends.append(end), depths.append(depth)
         traj, sens = self.rollout(models, states, np.stack(ctrls))
+        reset = self._was_reset(traj)
         states = traj[:, -1]
         scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
         ft = sens[:, -motion.ft_average_steps:, :6].mean(axis=1)
         ft = ft + np.array([float(p.ft_noise_std) for p in scenes])[:, None] * scale * \
             rng.standard_normal(ft.shape)
         diverged = np.array([self.diverged(m, s) for m, s in zip(models, states)])
-        diverged |= ~np.isfinite(ft).all(axis=1)
+        diverged |= ~np.isfinite(ft).all(axis=1) | reset
         ft = np.where(diverged[:, None], 0.0, np.nan_to_num(ft))
         obs = dict(depth=np.stack(depths).astype(np.float32), ft=ft.astype(np.float32))
         return models, states, obs, np.stack(ends), diverged
@@ -126,8 +133,8 @@ class CSimulator:
         push_end = motion.move_steps + motion.flex_steps - 1
         finals, pushes, divs = [], [], []
         zero = np.zeros(self.cfg.geometry.n_sheets)
-        for m, p, tr in zip(models, scenes, traj):
-            div = self.diverged(m, tr[-1])
+        for m, p, tr, reset in zip(models, scenes, traj, self._was_reset(traj)):
+            div = self.diverged(m, tr[-1]) or bool(reset)
             present = self.mapper.present_sheets(p)
             finals.append(zero if div else np.where(present, self.drag(m, tr[-1]), 0.0))
             pushes.append(zero if div else np.where(present, self.drag(m, tr[push_end]), 0.0))

@@ -91,3 +91,9 @@ def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
     assert not div.any() and not out.diverged.any()
     assert out.sheets_moved.max() == 1 and (out.sheets_moved == 1).sum() > 0
     assert (out.sheets_moved == 0).sum() > 0   # too shallow still moves nothing
+
+
+def test_unstable_c_simulation_counts_as_diverged():
+    """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""
+    t = np.array([[[0.1], [0.2], [0.3]], [[0.1], [0.0], [0.001]]])
+    assert cmujoco.CSimulator._was_reset(t).tolist() == [False, True]

@@ -1,11 +1,16 @@
 """Evaluate policies on the paper's protocols in simulation (C MuJoCo physics).
 
+    python eval.py --checkpoint OUT --no-prop-checkpoint OUT_NO_PROP   # the whole table
     python eval.py --policy EXPORT_DIR --physics c          # the exported NumPy policy
     python eval.py --checkpoint OUT --scenario book --paper printer --tilt 0 --json
     python eval.py --policy EXPORT_DIR --paper my_paper.json --tilt 45
 
-Prints rows {scenario, paper, tilt, method, sr, sr_low, sr_high, pph, attempts} (95% Wilson
-interval; PPH = successful flips per hour of simulated robot time plus measured inference).
+Methods: flexflip (the non-learning baseline, always run unless --no-flexflip),
+flipbot_no_prop (--no-prop-checkpoint), flipbot (--checkpoint), exported (--policy), fixed
+(--fixed-action). Prints rows {scenario, paper, tilt, method, sr, sr_low, sr_high, pph,
+attempts} (95% Wilson interval; PPH = successful flips per hour of simulated robot time plus
+measured inference) and writes OUT_DIR/table.md (laid out like the paper's Table III),
+table.csv and table.png (grouped bars).
 """
 
 from __future__ import annotations
@@ -19,7 +24,11 @@ from pathlib import Path
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--policy", default=None, help="an export folder (NumPy policy)")
-    ap.add_argument("--checkpoint", default=None, help="a training run folder (JAX policy)")
+    ap.add_argument("--checkpoint", default=None, help="a training run folder: method flipbot")
+    ap.add_argument("--no-prop-checkpoint", default=None,
+                    help="a run trained with --no-prop: method flipbot_no_prop")
+    ap.add_argument("--no-flexflip", action="store_true", help="leave out the Flex&Flip baseline")
+    ap.add_argument("--out", default="runs/eval", help="folder for table.md, table.csv, table.png")
     ap.add_argument("--fixed-action", default=None, metavar="X,Z,THETA,CLOSE",
                     help="also evaluate one fixed grid action (mm, mm, deg, 0/1) as method 'fixed'")
     ap.add_argument("--physics", action="append", choices=("c", "mjx"), default=None,
@@ -38,20 +47,31 @@ def main(argv=None) -> int:
     from flipbot_jax.scene import scenario_index, validate_tilt
 
     try:
-        if not args.policy and not args.checkpoint and not args.fixed_action:
-            raise ValueError("give --policy EXPORT_DIR, --checkpoint OUT or --fixed-action")
+        if args.no_flexflip and not (args.policy or args.checkpoint or args.fixed_action
+                                     or args.no_prop_checkpoint):
+            raise ValueError("nothing to evaluate: give --checkpoint, --no-prop-checkpoint, "
+                             "--policy or --fixed-action, or drop --no-flexflip")
+        if args.batch < 1 or args.single_attempts < 1:
+            raise ValueError("--batch and --single-attempts must be >= 1")
         scenarios = args.scenario or ["book", "box", "single"]
         for s in scenarios:
             scenario_index(s)
         papers = [load_paper(p) for p in (args.paper or ["printer", "coated", "plastic"])]
         tilts = [validate_tilt(t) for t in (args.tilt or [0.0, 30.0, 60.0])]
-        methods = []
-        if args.policy:
-            methods.append(("exported", numpy_policy(Path(args.policy))))
+        methods = []   # (name, paper -> batch policy)
+        if not args.no_flexflip:
+            from flipbot_jax.flexflip import flexflip_policy
+
+            methods.append(("flexflip", flexflip_policy))
+        if args.no_prop_checkpoint:
+            methods.append(("flipbot_no_prop", _any_paper(
+                jax_policy(Path(args.no_prop_checkpoint), expect_no_prop=True))))
         if args.checkpoint:
-            methods.append(("flipbot", jax_policy(Path(args.checkpoint))))
+            methods.append(("flipbot", _any_paper(jax_policy(Path(args.checkpoint)))))
+        if args.policy:
+            methods.append(("exported", _any_paper(numpy_policy(Path(args.policy)))))
         if args.fixed_action:
-            methods.append(("fixed", fixed_policy(args.fixed_action)))
+            methods.append(("fixed", _any_paper(fixed_policy(args.fixed_action))))
     except ValueError as err:
         print(f"eval.py: error: {err}", file=sys.stderr)
         return 2
@@ -67,7 +87,9 @@ def main(argv=None) -> int:
     physics = args.physics or ["c"]
     jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
             for ph in physics]
-    for (name, policy), scenario, paper, tilt, ph in tqdm(jobs, desc="scenes", disable=args.json):
+    for (name, make_policy), scenario, paper, tilt, ph in tqdm(jobs, desc="scenes",
+                                                                disable=args.json):
+        policy = make_policy(paper)
         if ph == "c":
             res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
                                args.single_attempts, args.batch)
@@ -80,6 +102,9 @@ def main(argv=None) -> int:
             res = run_protocol_mjx(policy, name, scenario, ref, tilt, args.seed,
                                    args.single_attempts, args.batch)
         rows.append(res.row() | {"physics": ph})
+    from flipbot_jax.table import write_all
+
+    paths = write_all(rows, Path(args.out))
     if args.json:
         print(json.dumps(rows))
     else:
@@ -87,7 +112,13 @@ def main(argv=None) -> int:
             print(f"{r['method']:9s} {r['physics']:3s} {r['scenario']:7s} {r['paper']:8s} {r['tilt']:4.0f}  "
                   f"SR {100 * r['sr']:5.1f}% [{100 * r['sr_low']:.0f}, {100 * r['sr_high']:.0f}]"
                   f"  PPH {r['pph']:5.0f}  ({r['attempts']} attempts)")
+        print(f"table: {paths['markdown']}, {paths['csv']}, {paths['chart']}")
     return 0
+
+
+def _any_paper(policy):
+    """A method whose policy does not depend on the paper (it reads the sensors)."""
+    return lambda paper: policy
 
 
 def fixed_policy(text: str):
@@ -136,11 +167,21 @@ def numpy_policy(folder: Path):
     return act
 
 
-def jax_policy(run: Path):
-    """The deterministic JAX policy of a run's newest checkpoint (via a fresh export)."""
+def jax_policy(run: Path, expect_no_prop: bool = False):
+    """The deterministic policy of a run's newest checkpoint (exported afresh: the same
+    weights and arithmetic as the JAX policy, checked by the export parity test)."""
     import tempfile
 
+    from flipbot_jax import checkpoint as ckpt_lib
     from flipbot_jax.export import export_checkpoint
+
+    meta, _ = ckpt_lib.read_meta(run / "checkpoints")
+    no_prop = bool(meta["config"].get("sac", {}).get("no_prop", False))
+    if expect_no_prop and not no_prop:
+        raise ValueError(f"--no-prop-checkpoint {run} was not trained with --no-prop")
+    if not expect_no_prop and no_prop:
+        raise ValueError(f"--checkpoint {run} was trained with --no-prop: "
+                         "pass it as --no-prop-checkpoint")
 
     folder = Path(tempfile.mkdtemp()) / "policy"
     export_checkpoint(run / "checkpoints", folder)

@@ -5,6 +5,10 @@
     python train.py --resume runs/cpu        # continue from the newest finished checkpoint
     python train.py --set sac.learning_rate=1e-3 --set num_envs=32
     python train.py --no-prop                # the Flipbot-w/o prop ablation
+    python train.py --sweep examples/sweep.toml --out runs/sweep   # a batched sweep (README)
+
+Several hosts: start the same command on each with --coordinator HOST:PORT
+--num-processes N --process-id I (jax.distributed); results are written by process 0.
 """
 
 from __future__ import annotations
@@ -39,7 +43,28 @@ def main(argv=None) -> int:
     ap.add_argument("--no-prop", action="store_true", help="zeros in place of F/T")
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--sweep", default=None, metavar="SWEEP.toml",
+                    help="train every member of a sweep file in batched programs")
+    ap.add_argument("--coordinator", default=None, metavar="HOST:PORT",
+                    help="jax.distributed coordinator address (multi-host)")
+    ap.add_argument("--num-processes", type=int, default=None)
+    ap.add_argument("--process-id", type=int, default=None)
     args = ap.parse_args(argv)
+
+    if args.coordinator is not None:
+        if args.num_processes is None or args.process_id is None:
+            print("train.py: error: --coordinator needs --num-processes and --process-id",
+                  file=sys.stderr)
+            return 2
+        import jax
+
+        if jax.config.jax_platforms in (None, "", "cpu"):
+            jax.config.update("jax_cpu_collectives_implementation", "gloo")
+        jax.distributed.initialize(coordinator_address=args.coordinator,
+                                   num_processes=args.num_processes,
+                                   process_id=args.process_id)
+    if args.sweep is not None:
+        return run_sweep(args)
 
     from flipbot_jax import training
 
@@ -68,6 +93,28 @@ def main(argv=None) -> int:
     (out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=1))
     summary = training.train(cfg, out, resume=bool(args.resume), progress=not args.no_progress)
     print(json.dumps(summary))
+    return 0
+
+
+def run_sweep(args) -> int:
+    from flipbot_jax import sweep
+
+    if args.resume or args.no_prop or args.seed is not None:
+        print("train.py: error: with --sweep, put no_prop and seeds in the sweep file; "
+              "--resume is not supported for sweeps", file=sys.stderr)
+        return 2
+    try:
+        spec = sweep.load_sweep(Path(args.sweep), parse_set(args.set))
+    except ValueError as err:
+        print(f"train.py: error: {err}", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"runs/sweep_{Path(args.sweep).stem}")
+    rows = sweep.run_sweep(spec, out, progress=not args.no_progress)
+    import jax
+
+    if jax.process_index() == 0:
+        print(json.dumps(dict(out=str(out), members=len(rows),
+                              best=rows[0] if rows else None)))
     return 0
 
 

@@ -37,8 +37,8 @@ class CPaperStackEnv:
         self.cfg = cfg
         self.jax_env = PaperStackEnv(cfg)   # scene sampling and stack progression only
         self.csim = CSimulator(cfg.sim, nthread, solver_iterations, ls_iterations)
-        self._sample = jax.jit(jax.vmap(self.jax_env.sample_scene))
-        self._next = jax.jit(jax.vmap(self.jax_env.next_scene))
+        self._sample = jax.jit(jax.vmap(self.jax_env.sample_scene, in_axes=(0, None)))
+        self._next = jax.jit(jax.vmap(self.jax_env.next_scene, in_axes=(0, 0, 0, None)))
         self._rng = None
 
     def _split(self, scenes):
@@ -49,9 +49,14 @@ class CPaperStackEnv:
         seed = int(jax.random.randint(key, (), 0, 2**31 - 1))
         return self.csim.swipe(self._split(scenes), np.random.default_rng(seed))
 
-    def reset(self, key: jax.Array, batch: int) -> CEnvState:
+    def _width(self, property_noise):
+        return jnp.float32(self.cfg.scenes.property_noise if property_noise is None
+                           else property_noise)
+
+    def reset(self, key: jax.Array, batch: int, property_noise=None) -> CEnvState:
         k_scene, k_swipe, k_next = jax.random.split(key, 3)
-        scenes = jax.tree.map(np.asarray, self._sample(jax.random.split(k_scene, batch)))
+        scenes = jax.tree.map(np.asarray, self._sample(jax.random.split(k_scene, batch),
+                                                       self._width(property_noise)))
         return self.reset_to(scenes, k_swipe, k_next)
 
     def reset_to(self, scenes, key: jax.Array, carry_key: jax.Array | None = None) -> CEnvState:
@@ -69,7 +74,8 @@ class CPaperStackEnv:
                          np.asarray(saved["end_poses"]), np.asarray(saved["swipe_diverged"]),
                          jnp.asarray(saved["key"]))
 
-    def step(self, state: CEnvState, action: np.ndarray) -> tuple[CEnvState, StepInfo]:
+    def step(self, state: CEnvState, action: np.ndarray,
+             property_noise=None) -> tuple[CEnvState, StepInfo]:
         grid = self.cfg.grid
         action = np.asarray(action, dtype=np.float64)
         n = len(state.models)
@@ -84,7 +90,8 @@ class CPaperStackEnv:
         moved = np.where(diverged, 0, out.sheets_moved)
         reward = (mode == 0).astype(np.float32)
         k_next, k_swipe, k_carry = jax.random.split(state.key, 3)
-        nxt, done = self._next(state.scenes, jnp.asarray(moved), jax.random.split(k_next, n))
+        nxt, done = self._next(state.scenes, jnp.asarray(moved), jax.random.split(k_next, n),
+                               self._width(property_noise))
         nxt = jax.tree.map(np.asarray, nxt)
         new = self.reset_to(nxt, k_swipe, k_carry)
         info = StepInfo(reward=reward, sheets_moved=moved, mode=mode, diverged=diverged,

@@ -114,15 +114,20 @@ class PaperStackEnv:
         return {"depth": (r, r), "ft": (6,)}
 
     # --- scenes ------------------------------------------------------------------------------
-    def sample_scene(self, key: jax.Array) -> SceneParams:
-        """A fresh stack drawn from the distribution, at its first page."""
+    def sample_scene(self, key: jax.Array, property_noise=None) -> SceneParams:
+        """A fresh stack drawn from the distribution, at its first page.
+
+        `property_noise` (traced; default the distribution's) scales the paper randomisation,
+        so that a sweep over the randomisation width shares one compiled program.
+        """
         dist = self.cfg.scenes
+        width = dist.property_noise if property_noise is None else property_noise
         k_s, k_p, k_t, k_j, k_n, k_o = jax.random.split(key, 6)
         si = jax.random.randint(k_s, (), 0, len(dist.scenarios))
         pi = jax.random.randint(k_p, (), 0, len(dist.papers))
         ti = jax.random.randint(k_t, (), 0, len(dist.tilts_deg))
         noise = jax.random.normal(k_n, (len(PAPER_NUMERIC),))
-        props = {f: self._papers[f][pi] * (1.0 + dist.property_noise * self._paper_std[f][pi]
+        props = {f: self._papers[f][pi] * (1.0 + width * self._paper_std[f][pi]
                                            * jnp.clip(noise[i], -2.0, 2.0))
                  for i, f in enumerate(PAPER_NUMERIC)}
         tilt = self._tilts[ti] + jnp.deg2rad(dist.tilt_jitter_deg) * jax.random.normal(k_j)
@@ -134,7 +139,7 @@ class PaperStackEnv:
             ft_noise_std=jnp.float32(dist.ft_noise_std),
             depth_noise_std_m=jnp.float32(dist.depth_noise_std_m))
 
-    def next_scene(self, scene: SceneParams, moved, key: jax.Array):
+    def next_scene(self, scene: SceneParams, moved, key: jax.Array, property_noise=None):
         """The stack after an attempt that took `moved` sheets; a finished stack is replaced."""
         k_new, k_off = jax.random.split(key)
         single = scene.scenario == 2
@@ -143,7 +148,7 @@ class PaperStackEnv:
         cont = scene.replace(
             page=page.astype(scene.page.dtype),
             pad_offset_m=self.cfg.scenes.pad_offset_std_m * jax.random.normal(k_off, (2,)))
-        fresh = self.sample_scene(k_new)
+        fresh = self.sample_scene(k_new, property_noise)
         nxt = jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, cont)
         return nxt, done
 
@@ -156,11 +161,12 @@ class PaperStackEnv:
         return EnvState(scene=scene, swipe=sw, key=k_next, attempts=zero, successes=zero,
                         diverged=sw.diverged.astype(jnp.int32), stacks_done=zero)
 
-    def reset(self, key: jax.Array) -> EnvState:
+    def reset(self, key: jax.Array, property_noise=None) -> EnvState:
         k_scene, k_rest = jax.random.split(key)
-        return self.reset_to(self.sample_scene(k_scene), k_rest)
+        return self.reset_to(self.sample_scene(k_scene, property_noise), k_rest)
 
-    def step(self, state: EnvState, action: jax.Array) -> tuple[EnvState, StepInfo]:
+    def step(self, state: EnvState, action: jax.Array,
+             property_noise=None) -> tuple[EnvState, StepInfo]:
         """One attempt with action in [-1, 1]^4, then the swipe of the next attempt."""
         grid = self.cfg.grid
         action_si = grid.physical(grid.snap(action, jnp), jnp)
@@ -168,7 +174,7 @@ class PaperStackEnv:
         out = attempt(self.sim, self.sim.scene_model(scene), sw.data, scene, sw.end_pose,
                       action_si, sw.diverged)
         k_next, k_swipe, k_carry = jax.random.split(state.key, 3)
-        nxt, done = self.next_scene(scene, out.sheets_moved, k_next)
+        nxt, done = self.next_scene(scene, out.sheets_moved, k_next, property_noise)
         new_sw = swipe(self.sim, self.sim.scene_model(nxt), nxt, k_swipe)
         reward = out.reward
         info = StepInfo(reward=reward, sheets_moved=out.sheets_moved, mode=out.mode,
@@ -186,12 +192,14 @@ class PaperStackEnv:
         return state.swipe.obs
 
     # --- batches ----------------------------------------------------------------------------
-    def batch_reset(self, key: jax.Array, batch: int) -> EnvState:
-        return jax.vmap(self.reset)(jax.random.split(key, batch))
+    def batch_reset(self, key: jax.Array, batch: int, property_noise=None) -> EnvState:
+        keys = jax.random.split(key, batch)
+        return jax.vmap(lambda k: self.reset(k, property_noise))(keys)
 
     def batch_reset_to(self, scenes: SceneParams, key: jax.Array) -> EnvState:
         n = jax.tree.leaves(scenes)[0].shape[0]
         return jax.vmap(self.reset_to)(scenes, jax.random.split(key, n))
 
-    def batch_step(self, state: EnvState, action: jax.Array) -> tuple[EnvState, StepInfo]:
-        return jax.vmap(self.step)(state, action)
+    def batch_step(self, state: EnvState, action: jax.Array,
+                   property_noise=None) -> tuple[EnvState, StepInfo]:
+        return jax.vmap(lambda s, a: self.step(s, a, property_noise))(state, action)

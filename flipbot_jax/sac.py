@@ -83,6 +83,15 @@ class Normalizer:
 
 
 @struct.dataclass
+class Hyper:
+    """Hyperparameters held as arrays in the learner state, so that a sweep traces them."""
+
+    learning_rate: Any
+    target_entropy: Any
+    property_noise: Any     # randomisation width of the scenes this learner trains on
+
+
+@struct.dataclass
 class LearnerState:
     actor_params: Any
     critic_params: Any
@@ -95,6 +104,7 @@ class LearnerState:
     buffer: ReplayBuffer
     key: Any
     gradient_steps: Any
+    hyper: Hyper
 
 
 class SAC:
@@ -105,14 +115,22 @@ class SAC:
         self.depth_shape = depth_shape
         self.actor = networks.Actor(cfg.hidden, cfg.latent, cfg.encoder)
         self.critic = networks.TwinCritic(cfg.hidden, cfg.latent, cfg.encoder)
-        self.opt = optax.adam(cfg.learning_rate)
+        # Adam's moment scaling; the step size is applied from `LearnerState.hyper`
+        self.opt = optax.scale_by_adam()
 
     def features(self, depth, ft):
         if self.cfg.no_prop:
             ft = jnp.zeros_like(ft)
         return networks.pooled_features(depth, ft)
 
-    def init(self, key: jax.Array, buffer_size: int) -> LearnerState:
+    def hyper(self, property_noise: float = 1.0, **overrides) -> Hyper:
+        """The config's hyperparameters as arrays; keyword overrides for sweep members."""
+        v = dict(learning_rate=self.cfg.learning_rate, target_entropy=self.cfg.target_entropy,
+                 property_noise=property_noise)
+        v.update(overrides)
+        return Hyper(**{k: jnp.float32(x) for k, x in v.items()})
+
+    def init(self, key: jax.Array, buffer_size: int, hyper: Hyper | None = None) -> LearnerState:
         k_a, k_c, k_s = jax.random.split(key, 3)
         f = jnp.zeros((1, 7))
         dep = jnp.zeros((1,) + self.depth_shape)
@@ -125,7 +143,7 @@ class SAC:
             actor_opt=self.opt.init(actor_params), critic_opt=self.opt.init(critic_params),
             temperature_opt=self.opt.init(log_t), normalizer=Normalizer.create(),
             buffer=ReplayBuffer.create(buffer_size, self.depth_shape), key=k_s,
-            gradient_steps=jnp.int32(0))
+            gradient_steps=jnp.int32(0), hyper=hyper if hyper is not None else self.hyper())
 
     # --- acting -------------------------------------------------------------------------
     def policy_output(self, actor_params, normalizer, depth, ft):
@@ -148,6 +166,11 @@ class SAC:
         f = state.normalizer(self.features(batch.depth.astype(jnp.float32), batch.ft))
         depth = batch.depth.astype(jnp.float32)
         alpha = jnp.exp(state.log_temperature)
+        lr = state.hyper.learning_rate
+
+        def step(opt_state, grads, params):
+            upd, opt_state = self.opt.update(grads, opt_state, params)
+            return optax.apply_updates(params, jax.tree.map(lambda u: -lr * u, upd)), opt_state
 
         def critic_loss(cp):
             q = self.critic.apply(cp, f, depth, batch.action)
@@ -155,8 +178,7 @@ class SAC:
             return ((q - target[None]) ** 2).mean(), q.mean()
 
         (lc, q_mean), gc = jax.value_and_grad(critic_loss, has_aux=True)(state.critic_params)
-        upd, critic_opt = self.opt.update(gc, state.critic_opt, state.critic_params)
-        critic_params = optax.apply_updates(state.critic_params, upd)
+        critic_params, critic_opt = step(state.critic_opt, gc, state.critic_params)
 
         def actor_loss(ap):
             mean, log_std = self.actor.apply(ap, f, depth)
@@ -165,15 +187,13 @@ class SAC:
             return (alpha * logp - q).mean(), logp.mean()
 
         (la, logp), ga = jax.value_and_grad(actor_loss, has_aux=True)(state.actor_params)
-        upd, actor_opt = self.opt.update(ga, state.actor_opt, state.actor_params)
-        actor_params = optax.apply_updates(state.actor_params, upd)
+        actor_params, actor_opt = step(state.actor_opt, ga, state.actor_params)
 
         def temp_loss(lt):
-            return -(lt * jax.lax.stop_gradient(logp + cfg.target_entropy))
+            return -(lt * jax.lax.stop_gradient(logp + state.hyper.target_entropy))
 
         lt_loss, gt = jax.value_and_grad(temp_loss)(state.log_temperature)
-        upd, temperature_opt = self.opt.update(gt, state.temperature_opt, state.log_temperature)
-        log_t = optax.apply_updates(state.log_temperature, upd)
+        log_t, temperature_opt = step(state.temperature_opt, gt, state.log_temperature)
 
         target = jax.tree.map(lambda t, p: (1 - cfg.tau) * t + cfg.tau * p,
                               state.target_critic_params, critic_params)

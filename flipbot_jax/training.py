@@ -142,7 +142,6 @@ class Trainer:
     """Builds the env and learner for a config and exposes the compiled training units."""
 
     def __init__(self, cfg: TrainConfig):
-        cfg.check_devices(jax.device_count())
         self.cfg = cfg
         env_cfg = EnvConfig(sim=sim_config(cfg), scenes=cfg.scenes)
         res = env_cfg.sim.camera.resolution
@@ -150,6 +149,7 @@ class Trainer:
         if cfg.backend == "mjx":
             self.env = PaperStackEnv(env_cfg)
             self._iteration = jax.jit(self._mjx_iteration)
+            self._reset = jax.jit(self._reset_fn)
         else:
             from flipbot_jax.cenv import CPaperStackEnv
 
@@ -157,14 +157,23 @@ class Trainer:
             self._act = jax.jit(self._choose_action)
             self._learn = jax.jit(self._learn_step)
 
-    def init(self, key: jax.Array):
+    def init(self, key: jax.Array, hyper=None, shard: bool = True):
+        """Learner and env state from one key; `hyper` (a sweep member's) defaults to the
+        config's; `shard` splits the MJX environments over the local devices."""
         k_learner, k_env = jax.random.split(key)
-        learner = self.sac.init(k_learner, self.cfg.buffer_size)
+        if hyper is None:
+            hyper = self.sac.hyper(property_noise=self.cfg.scenes.property_noise)
+        learner = self.sac.init(k_learner, self.cfg.buffer_size, hyper)
+        width = hyper.property_noise
         if self.cfg.backend == "mjx":
-            env_state = jax.jit(lambda k: self.env.batch_reset(k, self.cfg.num_envs))(k_env)
+            env_state = self._reset(k_env, width)
+            env_state = shard_envs(env_state) if shard else env_state
         else:
-            env_state = self.env.reset(k_env, self.cfg.num_envs)
+            env_state = self.env.reset(k_env, self.cfg.num_envs, width)
         return learner, env_state
+
+    def _reset_fn(self, key, property_noise):
+        return self.env.batch_reset(key, self.cfg.num_envs, property_noise)
 
     def _choose_action(self, learner, depth, ft, attempts, key):
         k_pol, k_rand = jax.random.split(key)
@@ -185,7 +194,7 @@ class Trainer:
     def _mjx_iteration(self, learner, env_state, attempts, key):
         obs = env_state.swipe.obs
         action = self._choose_action(learner, obs.depth, obs.ft, attempts, key)
-        env_state, info = self.env.batch_step(env_state, action)
+        env_state, info = self.env.batch_step(env_state, action, learner.hyper.property_noise)
         learner, metrics = self._learn_step(learner, obs.depth, obs.ft, action, info.reward,
                                             ~info.diverged)
         return learner, env_state, info, metrics
@@ -197,11 +206,24 @@ class Trainer:
         else:
             obs = env_state.obs
             action = self._act(learner, obs["depth"], obs["ft"], attempts, key)
-            env_state, info = self.env.step(env_state, np.asarray(action))
+            env_state, info = self.env.step(env_state, np.asarray(action),
+                                            learner.hyper.property_noise)
             learner, metrics = self._learn(learner, obs["depth"], obs["ft"], action,
                                            jnp.asarray(info.reward), jnp.asarray(~info.diverged))
         info = jax.tree.map(np.asarray, info)
         return learner, env_state, info, {k: float(v) for k, v in metrics.items()}
+
+
+def shard_envs(env_state):
+    """Split the environments' leading axis over the local devices (the learner stays
+    replicated; jit partitions the physics accordingly)."""
+    devices = jax.local_devices()
+    if len(devices) == 1:
+        return env_state
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    mesh = Mesh(np.array(devices), ("envs",))
+    return jax.device_put(env_state, NamedSharding(mesh, PartitionSpec("envs")))
 
 
 def tree_is_finite(tree) -> bool:
@@ -222,6 +244,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t_init = time.time()
+    cfg.check_devices(jax.local_device_count())
     trainer = Trainer(cfg)
     manager = ckpt_lib.manager(out / "checkpoints", cfg.keep_checkpoints)
     key = jax.random.PRNGKey(cfg.seed)

@@ -155,7 +155,7 @@ def test_module_runs_with_numpy_only(exported, tmp_path):
     assert "Action(" in r.stdout
 
 
-def test_eval_and_robot_loop_run_the_exported_module(exported, capsys):
+def test_eval_and_robot_loop_run_the_exported_module(exported, capsys, tmp_path):
     """eval.py --policy ... --physics c and the example controller loop, on C MuJoCo."""
     import eval as eval_cli
     from examples import robot_loop
@@ -163,7 +163,7 @@ def test_eval_and_robot_loop_run_the_exported_module(exported, capsys):
     _, _, out, _ = exported
     assert eval_cli.main(["--policy", str(out), "--physics", "c", "--scenario", "single",
                           "--paper", "coated", "--tilt", "30", "--single-attempts", "3",
-                          "--batch", "1", "--json"]) == 0
+                          "--batch", "1", "--no-flexflip", "--out", str(tmp_path), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rows[0]["attempts"] == 3 and rows[0]["method"] == "exported"
     assert 0.0 <= rows[0]["sr_low"] <= rows[0]["sr"] <= rows[0]["sr_high"] <= 1.0

@@ -1,0 +1,98 @@
+"""The experiment table: Markdown laid out like the paper's Table III, CSV, grouped bar chart."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+ROW_FIELDS = ("scenario", "paper", "tilt", "method", "physics", "sr", "sr_low", "sr_high", "pph",
+              "attempts")
+METHOD_ORDER = ("flexflip", "flipbot_no_prop", "flipbot", "exported", "fixed")
+METHOD_LABEL = {"flexflip": "Flex&Flip", "flipbot_no_prop": "w/o prop", "flipbot": "Flipbot",
+                "exported": "exported", "fixed": "fixed action"}
+
+
+def _order(values, reference):
+    return sorted(set(values), key=lambda v: (reference.index(v) if v in reference else 99, v))
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with Path(path).open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in ROW_FIELDS})
+
+
+def markdown(rows: list[dict]) -> str:
+    """Rows tilt x method, columns scenario x paper, cells 'SR% / PPH' (as Table III)."""
+    scen = _order([r["scenario"] for r in rows], ["book", "box", "single"])
+    papers = _order([r["paper"] for r in rows], ["printer", "coated", "plastic"])
+    methods = _order([r["method"] for r in rows], list(METHOD_ORDER))
+    physics = _order([r.get("physics", "c") for r in rows], ["c", "mjx"])
+    tilts = sorted({r["tilt"] for r in rows})
+    cols = [(s, p) for s in scen for p in papers]
+    cell = {(r["scenario"], r["paper"], r["tilt"], r["method"], r.get("physics", "c")): r
+            for r in rows}
+    out = []
+    for ph in physics:
+        out += [f"Physics: {'C MuJoCo (float64)' if ph == 'c' else 'MJX'}. Cells: success rate "
+                "[95% interval] / PPH.", "",
+                "| tilt | method | " + " | ".join(f"{s} {p}" for s, p in cols) + " |",
+                "|---|---|" + "---|" * len(cols)]
+        for t in tilts:
+            for m in methods:
+                cells = []
+                for s, p in cols:
+                    r = cell.get((s, p, t, m, ph))
+                    cells.append("" if r is None else
+                                 f"{100 * r['sr']:.0f}% [{100 * r['sr_low']:.0f}, "
+                                 f"{100 * r['sr_high']:.0f}] / {r['pph']:.0f}")
+                out.append(f"| {t:g} | {METHOD_LABEL.get(m, m)} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def bar_chart(rows: list[dict], path: Path) -> None:
+    """Success rate per scene (scenario, paper, tilt), one bar per method, CI as error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows = [r for r in rows if r.get("physics", "c") == "c"] or rows
+    scenes = sorted({(r["scenario"], r["paper"], r["tilt"]) for r in rows},
+                    key=lambda k: (["book", "box", "single"].index(k[0])
+                                   if k[0] in ("book", "box", "single") else 9, k[1], k[2]))
+    methods = _order([r["method"] for r in rows], list(METHOD_ORDER))
+    cell = {(r["scenario"], r["paper"], r["tilt"], r["method"]): r for r in rows}
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(max(6, 0.55 * len(scenes) * len(methods) + 2), 4.2))
+    x = np.arange(len(scenes))
+    for j, m in enumerate(methods):
+        sr = np.array([cell[k + (m,)]["sr"] if k + (m,) in cell else np.nan for k in scenes])
+        lo = np.array([cell[k + (m,)]["sr_low"] if k + (m,) in cell else np.nan for k in scenes])
+        hi = np.array([cell[k + (m,)]["sr_high"] if k + (m,) in cell else np.nan for k in scenes])
+        ax.bar(x + (j - (len(methods) - 1) / 2) * width, 100 * sr, width,
+               yerr=100 * np.vstack([sr - lo, hi - sr]), capsize=2,
+               label=METHOD_LABEL.get(m, m))
+    ax.set_xticks(x, [f"{s}\n{p}\n{t:g}°" for s, p, t in scenes], fontsize=7)
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(0, 105)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, ncol=len(methods))
+    ax.set_title("Simulated experiment table (95% Wilson intervals)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_all(rows: list[dict], out: Path) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = dict(csv=out / "table.csv", markdown=out / "table.md", chart=out / "table.png")
+    write_csv(rows, paths["csv"])
+    paths["markdown"].write_text("# Simulated experiment table\n\n" + markdown(rows))
+    bar_chart(rows, paths["chart"])
+    return {k: str(v) for k, v in paths.items()}

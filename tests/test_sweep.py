@@ -1,0 +1,166 @@
+"""Sweeps: file checks, grouping, member == single run, failure isolation, devices, processes."""
+
+import csv
+import json
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from flipbot_jax import checkpoint as ckpt_lib
+from flipbot_jax import sweep, training
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEP_TOML = """
+preset = "tiny"
+seeds = [0, 1]
+[set]
+iterations = 3
+[grid]
+"sac.learning_rate" = [1e-3, 3e-3]
+"""
+
+
+def write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("text, field", [
+    ('presett = "tiny"', "presett"),
+    ('preset = "huge"', "preset"),
+    ('seeds = []', "seeds"),
+    ('seeds = [1, 1]', "seeds"),
+    ('[grid]\n"sac.learning_rate" = []', "grid.sac.learning_rate"),
+    ('[grid]\n"sac.learning_rat" = [0.1]', "sac.learning_rat"),
+    ('[grid]\n"sac.learning_rate" = [2.0]', "learning_rate"),
+    ('[grid]\nseed = [1, 2]', "grid.seed"),
+    ('[set]\nnum_envs = 0', "num_envs"),
+    ('preset = [', "TOML"),
+])
+def test_bad_sweep_file_names_the_field(tmp_path, text, field):
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        sweep.load_sweep(write(tmp_path, text))
+
+
+def test_traced_values_share_a_group_and_shapes_split(tmp_path):
+    spec = sweep.load_sweep(write(tmp_path, """
+preset = "tiny"
+seeds = [0, 1, 2]
+[grid]
+"sac.learning_rate" = [1e-3, 3e-3]
+"sac.target_entropy" = [-3.0, -1.0]
+"scenes.property_noise" = [0.5, 1.0]
+"sac.batch_size" = [8, 16]
+"""))
+    groups = spec.groups()
+    assert len(spec.members()) == 2 * 2 * 2 * 2 * 3
+    assert sorted(len(g) for g in groups) == [24, 24]
+    assert {g[0].cfg.sac.batch_size for g in groups} == {8, 16}
+
+
+def leaves_close(a, b, atol):
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_allclose(np.asarray(x, np.float64), np.asarray(y, np.float64),
+                                   atol=atol, rtol=0)
+
+
+def test_member_equals_training_it_alone(tmp_path):
+    spec = sweep.load_sweep(write(tmp_path, SWEEP_TOML + '"scenes.property_noise" = [0.5, 1.0]\n'))
+    (group,) = spec.groups()
+    runner = sweep.GroupRunner(group)
+    learners, failed = sweep.train_group(runner)
+    assert not failed.any()
+    member = next(m for m in group if m.seed == 1 and m.cfg.sac.learning_rate == 3e-3
+                  and m.cfg.scenes.property_noise == 0.5)
+    training.train(member.cfg, tmp_path / "alone", progress=False, export=False)
+    trainer = training.Trainer(member.cfg)
+    template = trainer.init(jax.random.PRNGKey(member.cfg.seed))
+    alone, _, _ = ckpt_lib.restore_latest(
+        ckpt_lib.manager(tmp_path / "alone" / "checkpoints", 3), *template, member.cfg)
+    mine = runner.member_state(learners, member.index)
+    assert int(mine.gradient_steps) == int(alone.gradient_steps) > 0
+    # vmapped and unbatched matrix products round differently in the last bit: 1e-5
+    leaves_close(mine, alone, atol=1e-5)
+    other = runner.member_state(learners, 0)
+    assert not np.allclose(np.asarray(jax.tree.leaves(other.actor_params)[0]),
+                           np.asarray(jax.tree.leaves(mine.actor_params)[0]))
+
+
+def test_failed_member_is_isolated(tmp_path):
+    (group,) = sweep.load_sweep(write(tmp_path, SWEEP_TOML)).groups()
+    runner = sweep.GroupRunner(group)
+    clean, failed = sweep.train_group(runner)
+    assert not failed.any()
+
+    def poison(learners):
+        bad = jax.tree.map(lambda x: x.at[0].set(jnp.nan), learners.critic_params)
+        return learners.replace(critic_params=bad)
+
+    broken, failed = sweep.train_group(runner, edit_init=poison)
+    assert failed.tolist() == [True, False, False, False]
+    for i in (1, 2, 3):
+        leaves_close(runner.member_state(broken, i), runner.member_state(clean, i), atol=0)
+
+
+def run_train(args, env=None, timeout=600):
+    return subprocess.run([sys.executable, str(ROOT / "train.py"), *args, "--no-progress"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def metrics_table(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return np.array([[float(v) for k, v in r.items() if k != "wall_s"] for r in rows])
+
+
+def test_sweep_outputs_and_two_devices_match_one(tmp_path):
+    spec_path = write(tmp_path, SWEEP_TOML)
+    one = tmp_path / "one"
+    rows = sweep.run_sweep(sweep.load_sweep(spec_path), one, progress=False)
+    assert len(rows) == 4
+    for name in ("sweep_results.csv", "sweep_results.md", "sweep_curves.png", "sweep_metrics.csv",
+                 "best/export/weights.npz", "best/config.json"):
+        assert (one / name).exists(), name
+    ckpt_lib.read_meta(one / "best" / "checkpoints")
+    md = (one / "sweep_results.md").read_text()
+    assert "sac.learning_rate=0.001" in md and "±" in md
+
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    two = tmp_path / "two"
+    res = run_train(["--sweep", str(spec_path), "--out", str(two)], env=env)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert json.loads((two / "sweep.json").read_text())["devices"] == 2
+    np.testing.assert_allclose(metrics_table(two / "sweep_metrics.csv"),
+                               metrics_table(one / "sweep_metrics.csv"), atol=1e-5, rtol=0)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def test_two_processes_join_with_jax_distributed(tmp_path):
+    spec_path = write(tmp_path, SWEEP_TOML)
+    out = tmp_path / "dist"
+    addr = f"localhost:{free_port()}"
+    procs = [subprocess.Popen(
+        [sys.executable, str(ROOT / "train.py"), "--sweep", str(spec_path), "--out", str(out),
+         "--no-progress", "--coordinator", addr, "--num-processes", "2", "--process-id", str(i)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    for p, (_, err) in zip(procs, outs):
+        assert p.returncode == 0, err[-3000:]
+    summary = json.loads((out / "sweep.json").read_text())
+    assert summary["processes"] == 2 and summary["members"] == 4
+    assert len(metrics_table(out / "sweep_metrics.csv")) == 4 * 3   # written once
+    reports = ['"members": 4' in o for o, _ in outs]
+    assert reports == [True, False]                                 # only process 0 reports

@@ -1,7 +1,8 @@
 """An example controller loop for the real robot, runnable against the C MuJoCo scene.
 
 Where the robot plugs in: `Robot.depth_crop()` (the wrist camera's 60x60 crop, metres),
-`Robot.swipe()` (descend, pressurise, rub, return the F/T reading: N and N*m, sensor frame),
+`Robot.swipe()` (zero the F/T sensor while hovering with open fingers, then descend,
+pressurise, rub and return the F/T reading: N and N*m, sensor frame; see the manifest),
 `Robot.execute(action)` (move, flip and report how many sheets moved: the robot's own check,
 page numbers by OCR in the paper). `SimulatedRobot` implements them with C MuJoCo; only NumPy
 and the exported module are needed by the loop itself.

@@ -100,7 +100,7 @@ class CSimulator:
         states = np.stack([self.initial_state(m) for m in models])
         settle = np.broadcast_to(schedule.settle_controls(motion),
                                  (len(scenes), motion.settle_steps, 3))
-        traj, _ = self.rollout(models, states, settle)
+        traj, sens_free = self.rollout(models, states, settle)
         states = traj[:, -1]
         ctrls, ends, depths = [], [], []
         for m, p, s in zip(models, scenes, states):
@@ -115,6 +115,8 @@ class CSimulator:
         states = traj[:, -1]
         scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
         ft = sens[:, -motion.ft_average_steps:, :6].mean(axis=1)
+        if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
+            ft = ft - sens_free[:, -motion.ft_average_steps:, :6].mean(axis=1)
         ft = ft + np.array([float(p.ft_noise_std) for p in scenes])[:, None] * scale * \
             rng.standard_normal(ft.shape)
         diverged = np.array([self.diverged(m, s) for m, s in zip(models, states)])

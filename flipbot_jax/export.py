@@ -44,6 +44,12 @@ def _actor_layers(actor_params) -> tuple[list[str], dict]:
     return layers, arrays
 
 
+def cfg_motion_tare(cfg) -> bool:
+    from flipbot_jax.training import sim_config
+
+    return bool(sim_config(cfg).motion.ft_tare)
+
+
 def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGrid(),
                   camera: DepthCamera = DepthCamera()) -> Path:
     """Write the export folder atomically (a temporary folder renamed into place)."""
@@ -72,7 +78,10 @@ def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGri
                       "range_m": [0.0, camera.max_depth_m]},
             "ft": {"channels": ["fx", "fy", "fz", "mx", "my", "mz"],
                    "units": ["N", "N", "N", "N*m", "N*m", "N*m"], "frame": "sensor",
-                   "range": FT_RANGE},
+                   "range": FT_RANGE,
+                   "bias": ("zeroed in free air before the swipe (hovering, fingers open)"
+                            if cfg_motion_tare(cfg) else "raw, not zeroed"),
+                   "reading": "mean of the last readings after pressing and rubbing"},
             "features": "[mean of the depth crop, fx, fy, fz, mx, my, mz]",
             "normalisation": {"kind": "(features - mean) / std, clipped", "clip": NORM_CLIP},
             "no_prop": bool(sac.cfg.no_prop),

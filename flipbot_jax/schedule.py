@@ -28,6 +28,8 @@ class MotionConfig:
     rub_m: float = 0.003
     sense_steps: int = 40              # hold, then read the F/T sensor
     ft_average_steps: int = 10         # F/T is the mean of the last readings
+    ft_tare: bool = True               # bias the F/T in free air (end of the hover) first, as
+                                       # a robot controller zeroes its sensor before contact
     move_steps: int = 80               # to the pose chosen by the action
     flex_steps: int = 200              # push towards the spine: the sheet buckles
     flex_m: float = 0.03

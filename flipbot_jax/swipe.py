@@ -42,7 +42,7 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
     motion, cam = sim.cfg.motion, sim.cfg.camera
     key_depth, key_ft = jax.random.split(key)
     d = sim.initial_data(m, p)
-    d, _, _ = sim.rollout(m, d, schedule.settle_controls(motion, jnp))
+    d, ft_free, _ = sim.rollout(m, d, schedule.settle_controls(motion, jnp))
 
     depth = sim.depth_image(m, d)
     depth = depth + p.depth_noise_std_m * jax.random.normal(key_depth, depth.shape)
@@ -52,6 +52,8 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
                                               p.pad_offset_m, motion, jnp)
     d, ft, _ = sim.rollout(m, d, ctrls)
     ft = ft[-motion.ft_average_steps:].mean(axis=0)
+    if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
+        ft = ft - ft_free[-motion.ft_average_steps:].mean(axis=0)
     ft_scale = jnp.asarray([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
     ft = ft + p.ft_noise_std * ft_scale * jax.random.normal(key_ft, (6,))
 

@@ -54,7 +54,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def bar_chart(rows: list[dict], path: Path) -> None:
-    """Success rate per scene (scenario, paper, tilt), one bar per method, CI as error bars."""
+    """Success rate per scene, one panel per scenario, one bar per method, 95% CI as errors."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -62,28 +62,33 @@ def bar_chart(rows: list[dict], path: Path) -> None:
     import numpy as np
 
     rows = [r for r in rows if r.get("physics", "c") == "c"] or rows
-    scenes = sorted({(r["scenario"], r["paper"], r["tilt"]) for r in rows},
-                    key=lambda k: (["book", "box", "single"].index(k[0])
-                                   if k[0] in ("book", "box", "single") else 9, k[1], k[2]))
+    scen = _order([r["scenario"] for r in rows], ["book", "box", "single"])
+    papers = _order([r["paper"] for r in rows], ["printer", "coated", "plastic"])
+    tilts = sorted({float(r["tilt"]) for r in rows})
     methods = _order([r["method"] for r in rows], list(METHOD_ORDER))
-    cell = {(r["scenario"], r["paper"], r["tilt"], r["method"]): r for r in rows}
+    cell = {(r["scenario"], r["paper"], float(r["tilt"]), r["method"]): r for r in rows}
+    groups = [(p, t) for p in papers for t in tilts]
     width = 0.8 / len(methods)
-    fig, ax = plt.subplots(figsize=(max(6, 0.55 * len(scenes) * len(methods) + 2), 4.2))
-    x = np.arange(len(scenes))
-    for j, m in enumerate(methods):
-        sr = np.array([cell[k + (m,)]["sr"] if k + (m,) in cell else np.nan for k in scenes])
-        lo = np.array([cell[k + (m,)]["sr_low"] if k + (m,) in cell else np.nan for k in scenes])
-        hi = np.array([cell[k + (m,)]["sr_high"] if k + (m,) in cell else np.nan for k in scenes])
-        ax.bar(x + (j - (len(methods) - 1) / 2) * width, 100 * sr, width,
-               yerr=100 * np.vstack([sr - lo, hi - sr]), capsize=2,
-               label=METHOD_LABEL.get(m, m))
-    ax.set_xticks(x, [f"{s}\n{p}\n{t:g}°" for s, p, t in scenes], fontsize=7)
-    ax.set_ylabel("success rate (%)")
-    ax.set_ylim(0, 105)
-    ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8, ncol=len(methods))
-    ax.set_title("Simulated experiment table (95% Wilson intervals)")
-    fig.tight_layout()
+    fig, axes = plt.subplots(len(scen), 1, figsize=(max(6.0, 0.9 * len(groups) + 2), 2.8 * len(scen)),
+                             squeeze=False)
+    x = np.arange(len(groups))
+    for ax, s in zip(axes[:, 0], scen):
+        for j, m in enumerate(methods):
+            got = [cell.get((s, p, t, m)) for p, t in groups]
+            sr = np.array([float(r["sr"]) if r else np.nan for r in got])
+            lo = np.array([float(r["sr_low"]) if r else np.nan for r in got])
+            hi = np.array([float(r["sr_high"]) if r else np.nan for r in got])
+            ax.bar(x + (j - (len(methods) - 1) / 2) * width, 100 * sr, width,
+                   yerr=100 * np.vstack([sr - lo, hi - sr]), capsize=2, color=f"C{j}",
+                   label=METHOD_LABEL.get(m, m))
+        ax.set_xticks(x, [f"{p} {t:g}°" for p, t in groups], fontsize=8)
+        ax.set_ylabel(f"{s}: SR (%)")
+        ax.set_ylim(0, 105)
+        ax.grid(axis="y", alpha=0.3)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, ncol=len(methods), loc="upper right")
+    fig.suptitle("Simulated experiment table (95% Wilson intervals)", x=0.02, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

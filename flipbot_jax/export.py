@@ -44,16 +44,13 @@ def _actor_layers(actor_params) -> tuple[list[str], dict]:
     return layers, arrays
 
 
-def cfg_motion_tare(cfg) -> bool:
-    from flipbot_jax.training import sim_config
-
-    return bool(sim_config(cfg).motion.ft_tare)
-
-
 def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGrid(),
                   camera: DepthCamera = DepthCamera()) -> Path:
     """Write the export folder atomically (a temporary folder renamed into place)."""
+    from flipbot_jax.training import sim_config   # training imports this module
+
     out_dir = Path(out_dir)
+    ft_tare = sim_config(cfg).motion.ft_tare
     if sac.cfg.encoder != "pooled":
         raise ValueError("export supports the 'pooled' encoder only")
     layers, arrays = _actor_layers(jax.device_get(learner.actor_params))
@@ -80,7 +77,7 @@ def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGri
                    "units": ["N", "N", "N", "N*m", "N*m", "N*m"], "frame": "sensor",
                    "range": FT_RANGE,
                    "bias": ("zeroed in free air before the swipe (hovering, fingers open)"
-                            if cfg_motion_tare(cfg) else "raw, not zeroed"),
+                            if ft_tare else "raw, not zeroed"),
                    "reading": "mean of the last readings after pressing and rubbing"},
             "features": "[mean of the depth crop, fx, fy, fz, mx, my, mz]",
             "normalisation": {"kind": "(features - mean) / std, clipped", "clip": NORM_CLIP},

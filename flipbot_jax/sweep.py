@@ -89,8 +89,7 @@ def _fmt(v) -> str:
 
 def static_config(cfg: TrainConfig, base: TrainConfig) -> TrainConfig:
     """The config with the traced values and the seed set to the base's: the group key."""
-    base_d = base.to_dict()
-    over = {k: base_d[k.split(".")[0]][k.split(".")[1]] for k in TRACED}
+    over = {k: _get(base, k) for k in TRACED}
     return dataclasses.replace(with_overrides(cfg, over), seed=base.seed)
 
 
@@ -159,15 +158,15 @@ class GroupRunner:
                  for m in self.slots]
         self.hyper_host = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *hyper)
         self.keys_host = np.stack([np.asarray(jax.random.PRNGKey(m.seed)) for m in self.slots])
-        self._finite = jax.jit(jax.vmap(_member_finite))
-        self._keep = jax.jit(_keep_finite)
+        self._keep_finite = jax.jit(_keep_finite)
+        self._take = jax.jit(lambda tree, i: jax.tree.map(lambda x: x[i], tree),
+                             out_shardings=self.replicated)
         if self.cfg.backend == "mjx":
             self._init = jax.jit(jax.vmap(lambda k, h: t.init(k, h, shard=False)),
                                  out_shardings=self.sharding)
             self._iteration = jax.jit(jax.vmap(t._mjx_iteration, in_axes=(0, 0, None, 0)))
         else:
-            self._init = jax.jit(jax.vmap(lambda k, h: t.sac.init(
-                jax.random.split(k)[0], self.cfg.buffer_size, h)), out_shardings=self.sharding)
+            self._init = jax.jit(jax.vmap(t.init_learner), out_shardings=self.sharding)
             self._act = jax.jit(jax.vmap(t._choose_action, in_axes=(0, 0, 0, None, 0)))
             self._learn = jax.jit(jax.vmap(t._learn_step))
 
@@ -204,9 +203,8 @@ class GroupRunner:
         learners = self._init(keys, hyper)
         envs = {}
         for i in self.local:
-            k_env = jax.random.split(jnp.asarray(self.keys_host[i]))[1]
-            envs[i] = self.trainer.env.reset(k_env, self.cfg.num_envs,
-                                             float(self.hyper_host.property_noise[i]))
+            envs[i] = self.trainer.init_env(jnp.asarray(self.keys_host[i]),
+                                            float(self.hyper_host.property_noise[i]))
         return learners, envs
 
     def iteration(self, learners, envs, attempts: int, it: int):
@@ -232,11 +230,13 @@ class GroupRunner:
                                     for i in self.local})
         return learners, envs, stats, metrics
 
+    def keep_finite(self, new, old, metrics):
+        """(learners, ok): members whose update went non-finite keep their old state."""
+        return self._keep_finite(new, old, metrics)
+
     def member_state(self, learners, i: int):
         """Member i's learner state, replicated on every process."""
-        take = jax.jit(lambda t: jax.tree.map(lambda x: x[i], t),
-                       out_shardings=self.replicated)
-        return jax.tree.map(np.asarray, take(learners))
+        return jax.tree.map(np.asarray, self._take(learners, i))
 
 
 STAT_FIELDS = ("success_rate", "robot_s", "diverged") + tuple(f"mode_{m}" for m in MODES)
@@ -264,12 +264,14 @@ def _member_finite(learner, metrics):
     return jnp.stack(ok).all()
 
 
-def _keep_finite(ok, new, old):
+def _keep_finite(new, old, metrics):
+    ok = jax.vmap(_member_finite)(new, metrics)
+
     def pick(a, b):
         shape = (-1,) + (1,) * (a.ndim - 1)
         return jnp.where(ok.reshape(shape), a, b)
 
-    return jax.tree.map(pick, new, old)
+    return jax.tree.map(pick, new, old), ok
 
 
 # --- the sweep ---------------------------------------------------------------------------------
@@ -347,8 +349,7 @@ def train_group(runner: GroupRunner, on_iteration=None, edit_init=None):
     attempts, robot_s = 0, np.zeros(runner.size)
     for it in range(runner.cfg.iterations):
         new, envs, stats, metrics = runner.iteration(learners, envs, attempts, it)
-        ok = runner._finite(new, metrics)
-        learners = runner._keep(ok, new, learners)
+        learners, ok = runner.keep_finite(new, learners, metrics)
         failed |= ~runner.gather(ok)
         stats, metrics = runner.gather(stats), jax.tree.map(runner.gather, metrics)
         attempts += runner.cfg.num_envs
@@ -386,7 +387,8 @@ def _save_best(runner: GroupRunner, member: Member, learner, folder: Path, expor
     from flipbot_jax.training import evaluate
 
     cfg = member.cfg
-    _, env_state = runner.trainer.init(jax.random.PRNGKey(cfg.seed), learner.hyper)
+    env_state = runner.trainer.init_env(jax.random.PRNGKey(cfg.seed),
+                                        learner.hyper.property_noise)
     # host arrays: every process holds the same values, so multi-host orbax writes them once
     env_state = jax.tree.map(np.asarray, ckpt_lib._env_tree(env_state))
     mgr = ckpt_lib.manager(folder / "checkpoints", cfg.keep_checkpoints)

@@ -160,17 +160,25 @@ class Trainer:
     def init(self, key: jax.Array, hyper=None, shard: bool = True):
         """Learner and env state from one key; `hyper` (a sweep member's) defaults to the
         config's; `shard` splits the MJX environments over the local devices."""
-        k_learner, k_env = jax.random.split(key)
-        if hyper is None:
-            hyper = self.sac.hyper(property_noise=self.cfg.scenes.property_noise)
-        learner = self.sac.init(k_learner, self.cfg.buffer_size, hyper)
-        width = hyper.property_noise
+        hyper = self.default_hyper() if hyper is None else hyper
+        return (self.init_learner(key, hyper),
+                self.init_env(key, hyper.property_noise, shard))
+
+    def default_hyper(self):
+        return self.sac.hyper(property_noise=self.cfg.scenes.property_noise)
+
+    def init_learner(self, key: jax.Array, hyper):
+        """The learner half of `init` (same key: the run's)."""
+        k_learner, _ = jax.random.split(key)
+        return self.sac.init(k_learner, self.cfg.buffer_size, hyper)
+
+    def init_env(self, key: jax.Array, property_noise, shard: bool = True):
+        """The environment half of `init` (same key: the run's)."""
+        _, k_env = jax.random.split(key)
         if self.cfg.backend == "mjx":
-            env_state = self._reset(k_env, width)
-            env_state = shard_envs(env_state) if shard else env_state
-        else:
-            env_state = self.env.reset(k_env, self.cfg.num_envs, width)
-        return learner, env_state
+            env_state = self._reset(k_env, property_noise)
+            return shard_envs(env_state) if shard else env_state
+        return self.env.reset(k_env, self.cfg.num_envs, property_noise)
 
     def _reset_fn(self, key, property_noise):
         return self.env.batch_reset(key, self.cfg.num_envs, property_noise)

@@ -1,4 +1,4 @@
-"""Evaluate policies on the paper's protocols in simulation (C MuJoCo physics).
+"""Evaluate policies on the paper's protocols in simulation (C MuJoCo or MJX physics).
 
     python eval.py --checkpoint OUT --no-prop-checkpoint OUT_NO_PROP   # the whole table
     python eval.py --policy EXPORT_DIR --physics c          # the exported NumPy policy
@@ -33,7 +33,8 @@ def main(argv=None) -> int:
                     help="also evaluate one fixed grid action (mm, mm, deg, 0/1) as method 'fixed'")
     ap.add_argument("--physics", action="append", choices=("c", "mjx"), default=None,
                     help="physics of the evaluation loop: c (C MuJoCo float64, no JAX in the "
-                         "loop; default) and/or mjx; give twice for both side by side")
+                         "loop; default) and/or mjx (every scene as lanes of one batch: for a "
+                         "GPU); give twice for both side by side")
     ap.add_argument("--scenario", action="append", default=None)
     ap.add_argument("--paper", action="append", default=None, help="name or JSON paper file")
     ap.add_argument("--tilt", action="append", type=float, default=None)
@@ -82,26 +83,32 @@ def main(argv=None) -> int:
     from flipbot_jax.evaluation import run_protocol
     from flipbot_jax.sim import SimConfig
 
-    csim = CSimulator(SimConfig())
-    rows = []
     physics = args.physics or ["c"]
     jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
             for ph in physics]
-    for (name, make_policy), scenario, paper, tilt, ph in tqdm(jobs, desc="scenes",
-                                                                disable=args.json):
-        policy = make_policy(paper)
-        if ph == "c":
-            res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
-                               args.single_attempts, args.batch)
-        else:
-            from flipbot_jax.evaluation import run_protocol_mjx
+    rows: list = [None] * len(jobs)
+    bar = tqdm(total=len(jobs), desc="scenes", disable=args.json)
+    mjx_jobs = [i for i, job in enumerate(jobs) if job[4] == "mjx"]
+    if mjx_jobs:   # every MJX scene as lanes of one batch: one compiled step serves them all
+        from flipbot_jax.evaluation import run_protocols_mjx
 
-            ref = paper.name if paper.name in ("printer", "coated", "plastic") else None
-            if ref is None:
-                raise SystemExit("eval.py: error: --physics mjx takes built-in paper names")
-            res = run_protocol_mjx(policy, name, scenario, ref, tilt, args.seed,
-                                   args.single_attempts, args.batch)
-        rows.append(res.row() | {"physics": ph})
+        def finished(k, res):
+            rows[mjx_jobs[k]] = res.row() | {"physics": "mjx"}
+            bar.update(1)
+
+        run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
+                           for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
+                          on_done=finished)
+    csim = None
+    for i, ((name, make_policy), scenario, paper, tilt, ph) in enumerate(jobs):
+        if ph != "c":
+            continue
+        csim = csim or CSimulator(SimConfig())
+        res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt, args.seed,
+                           args.single_attempts, args.batch)
+        rows[i] = res.row() | {"physics": "c"}
+        bar.update(1)
+    bar.close()
     from flipbot_jax.table import write_all
 
     paths = write_all(rows, Path(args.out))

@@ -1,9 +1,25 @@
 #!/usr/bin/env bash
-# The batch of GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
-out=${1:?output folder}
+# The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
+#   bench/gpu_session.sh OUT table sweep     # any of: train table sweep throughput landscape
+# The table needs the two CPU runs' checkpoints under .gpu_runs/{cpu,cpu_no_prop}.
+out=${1:?output folder}; shift
 export PYTHONUNBUFFERED=1
-run() { local name=$1 limit=$2; shift 2; echo "== $name"; timeout "$limit" python3 "$@" > "$out/$name.json" 2> "$out/$name.err"; grep '^{' "$out/$name.json" | tail -1 | cut -c1-900; }
-run throughput 170 bench/env_throughput.py --json --batch 4096 --iters 2
-run train_gpu 240 bench/train_speed.py --json --preset gpu --set iterations=12
-run train_utd 150 bench/train_speed.py --json --preset gpu --set num_envs=128 --set iterations=16 --set gradient_steps=128 --set learning_starts=256 --set sac.batch_size=256
-run table 170 bench/action_landscape.py --physics both --closed-only --table --json
+log=$out/log.txt
+run() {   # name, time limit (s), command...
+  local name=$1 limit=$2; shift 2
+  echo "== $name $(date -u +%T)" >> "$log"
+  timeout "$limit" python3 "$@" > "$out/$name.json" 2>> "$log"
+  echo "== $name rc=$? $(date -u +%T)" >> "$log"
+}
+for job in "$@"; do case $job in
+  train) run train_gpu 290 bench/train_speed.py --json --preset gpu --set max_minutes=1.9 \
+           --out /tmp/train_gpu
+         cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
+  table) run table 280 eval.py --checkpoint .gpu_runs/cpu --no-prop-checkpoint .gpu_runs/cpu_no_prop \
+           --physics mjx --batch 2 --seed 0 --out "$out/table" --json ;;
+  sweep) run sweep 300 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
+           --set iterations=6 --set learning_starts=64 ;;
+  throughput) run throughput 200 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
+  landscape) run landscape 140 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
+  *) echo "unknown job $job" >> "$log" ;;
+esac; done

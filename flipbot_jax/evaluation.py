@@ -1,4 +1,5 @@
-"""Evaluation protocols on C MuJoCo with any policy callable (no JAX in the loop).
+"""Evaluation protocols with any policy callable: on C MuJoCo (no JAX in the loop), or on
+MJX with every scene of a table as lanes of one batch.
 
 A policy is `act(depth (n, r, r), ft (n, 6)) -> (n, 4)` grid values (mm, mm, deg, close).
 Protocols (the paper's): book = flip every page from the first to the last, box = take sheets
@@ -92,43 +93,91 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
                        robot_s, infer_s)
 
 
-def run_protocol_mjx(policy, method: str, scenario: str, paper_name: str, tilt: float, seed: int,
-                     single_attempts: int = 100, batch: int = 4, sim_cfg=None,
-                     _cache: dict = {}) -> SceneResult:
-    """The same protocol with MJX physics (JAX env); the policy still gets NumPy arrays."""
+def run_protocol_mjx(policy, method: str, scenario: str, paper: Paper, tilt: float, seed: int,
+                     single_attempts: int = 100, batch: int = 4, sim_cfg=None) -> SceneResult:
+    """One scene's protocol with MJX physics (the JAX env); the policy gets NumPy arrays."""
+    return run_protocols_mjx([(method, policy, scenario, paper, tilt)], seed, single_attempts,
+                             batch, sim_cfg)[0]
+
+
+def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 4, sim_cfg=None,
+                      on_done=None, ft_noise: float = 0.002, depth_noise: float = 3e-4,
+                      physics=None) -> list[SceneResult]:
+    """Many scenes' protocols at once on MJX: every (method, scene, stack) is one lane of one
+    batch, since scene parameters are traced. `jobs` = [(method, policy, scenario, paper,
+    tilt)]; each job runs `batch` stacks. Lanes whose protocol has finished keep stepping (the
+    batch has a fixed shape) but no longer count. `on_done(index, result)` is called as each
+    job finishes. `physics` = (reset_to, step, grid) replaces MJX's (tests). Returns one
+    SceneResult per job, in order."""
+    import jax
+    import jax.numpy as jnp
+
+    from flipbot_jax.scene import stack_scenes
+
+    n_jobs = len(jobs)
+    if n_jobs == 0:
+        return []
+    n = n_jobs * batch
+    reset_to, step, grid = physics or _mjx_physics(sim_cfg, n)
+    rng = np.random.default_rng(seed)
+    lane_job = np.repeat(np.arange(n_jobs), batch)
+    scenes = [nominal_scene(jobs[j][2], jobs[j][3], jobs[j][4], ft_noise_std=ft_noise,
+                            depth_noise_std_m=depth_noise).replace(
+                                pad_offset_m=3e-4 * rng.standard_normal(2))
+              for j in lane_job]
+    state = reset_to(jax.tree.map(jnp.asarray, stack_scenes(scenes)), jax.random.PRNGKey(seed))
+    limit = np.array([single_attempts if jobs[j][2] == "single" else 4 * DEFAULT_PAGES[jobs[j][2]]
+                      for j in lane_job])
+    groups = {}   # one call per distinct policy, over all its lanes
+    for j, job in enumerate(jobs):
+        groups.setdefault(id(job[1]), (job[1], []))[1].append(j)
+    groups = [(pol, np.concatenate([np.arange(j * batch, (j + 1) * batch) for j in js]))
+              for pol, js in groups.values()]
+    live = np.ones(n, bool)
+    attempts, successes, robot_s = np.zeros(n, int), np.zeros(n, int), np.zeros(n)
+    infer_s = np.zeros(n)
+    results: list[SceneResult | None] = [None] * n_jobs
+    while live.any():
+        obs = jax.device_get(state.swipe.obs)
+        depth, ft = np.asarray(obs.depth), np.asarray(obs.ft)
+        values = np.zeros((n, 4))
+        for pol, lanes in groups:
+            t = time.perf_counter()
+            values[lanes] = np.asarray(pol(depth[lanes], ft[lanes]), dtype=np.float64)
+            infer_s[lanes] += (time.perf_counter() - t) / len(lanes) * live[lanes]
+        state, info = step(state, np.asarray(grid.to_unit(values)))
+        info = jax.device_get(info)
+        successes += np.asarray(info.reward).astype(int) * live
+        robot_s += np.asarray(info.duration_s) * live
+        attempts += live
+        finished = live & (np.asarray(info.stack_done) | (attempts >= limit))
+        live &= ~finished
+        for j in sorted(set(lane_job[finished])):
+            lanes = lane_job == j
+            if results[j] is None and not live[lanes].any():
+                method, _, scenario, paper, tilt = jobs[j]
+                results[j] = SceneResult(scenario, paper.name, float(tilt), method,
+                                         int(attempts[lanes].sum()),
+                                         int(successes[lanes].sum()),
+                                         float(robot_s[lanes].sum()),
+                                         float(infer_s[lanes].sum()))
+                if on_done is not None:
+                    on_done(j, results[j])
+    return results
+
+
+def _mjx_physics(sim_cfg, n: int, _cache: dict = {}):
+    """Compiled batch reset / step of the MJX env for n lanes (scenes are traced: one compiled
+    pair per lane count serves every scene)."""
     import jax
 
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
 
     sim_cfg = sim_cfg or SimConfig()
-    dist = SceneDistribution(scenarios=(scenario,), papers=(paper_name,), tilts_deg=(tilt,),
-                             tilt_jitter_deg=0.0, property_noise=0.0)
-    env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=dist))
-    key = (sim_cfg, batch)
-    if key not in _cache:   # scenes are traced: one compiled reset / step per batch size
-        _cache[key] = (jax.jit(env.batch_reset_to), jax.jit(env.batch_step))
-    reset_to, step = _cache[key]
-    k = jax.random.PRNGKey(seed)
-    k_scene, k_reset = jax.random.split(k)
-    scenes = jax.vmap(env.sample_scene)(jax.random.split(k_scene, batch))
-    state = reset_to(scenes, k_reset)
-    n_pages = DEFAULT_PAGES[scenario]
-    limit = single_attempts if scenario == "single" else 4 * n_pages
-    live = np.ones(batch, bool)
-    attempts, successes, robot_s, infer_s = np.zeros(batch, int), 0, 0.0, 0.0
-    while live.any():
-        obs = jax.device_get(state.swipe.obs)
-        t = time.perf_counter()
-        values = np.asarray(policy(np.asarray(obs.depth), np.asarray(obs.ft)), dtype=np.float64)
-        infer_s += time.perf_counter() - t
-        action = np.asarray(env.cfg.grid.to_unit(values))
-        state, info = step(state, action)
-        info = jax.device_get(info)
-        successes += int((np.asarray(info.reward) * live).sum())
-        robot_s += float((np.asarray(info.duration_s) * live).sum())
-        attempts += live
-        finished = np.asarray(info.stack_done) | (attempts >= limit)
-        live &= ~finished
-    return SceneResult(scenario, paper_name, tilt, method, int(attempts.sum()), successes,
-                       robot_s, infer_s)
+    if (sim_cfg, n) not in _cache:
+        # finished stacks are replaced from this distribution, but those lanes no longer count
+        env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=SceneDistribution(
+            tilt_jitter_deg=0.0, property_noise=0.0)))
+        _cache[sim_cfg, n] = (jax.jit(env.batch_reset_to), jax.jit(env.batch_step), env.cfg.grid)
+    return _cache[sim_cfg, n]

@@ -317,6 +317,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
                    wall_s=rows[-1]["wall_s"] if rows else 0.0,
                    final_success_rate=float(np.mean([r["success_rate"] for r in rows[-5:]]))
                    if rows else 0.0)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))   # kept if eval dies
     summary["eval_success_rate"] = evaluate(trainer, learner, jax.random.fold_in(key, 10**6))
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     if export:

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -61,3 +62,79 @@ def test_same_seed_same_table_and_outputs(capsys, tmp_path):
 def test_bad_arguments_name_the_problem(capsys, tmp_path, args, message):
     assert eval_cli.main(args + ["--out", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
+
+
+class _Obs(NamedTuple):
+    depth: np.ndarray
+    ft: np.ndarray
+
+
+class _Swipe(NamedTuple):
+    obs: _Obs
+
+
+class _State(NamedTuple):
+    swipe: _Swipe
+    page: np.ndarray
+    n_pages: np.ndarray
+    single: np.ndarray
+
+
+class _Info(NamedTuple):
+    reward: np.ndarray
+    duration_s: np.ndarray
+    stack_done: np.ndarray
+
+
+def _counting_physics():
+    """Stand-in physics: an action with z > 0 (unit) takes one sheet, else none; a stack is done
+    when three sheets are left, as in the env. Lets the lane bookkeeping be checked exactly."""
+    from flipbot_jax.actions import ActionGrid
+
+    def obs(n):
+        return _Swipe(_Obs(np.zeros((n, 60, 60)), np.zeros((n, 6))))
+
+    def reset_to(scenes, key):
+        n = len(scenes.page)
+        return _State(obs(n), np.asarray(scenes.page), np.asarray(scenes.n_pages),
+                      np.asarray(scenes.scenario) == 2)
+
+    def step(state, action):
+        moved = (action[:, 1] > 0).astype(int)
+        page = np.where(state.single, state.page, state.page + moved)
+        done = ~state.single & (state.n_pages - page <= 3)
+        page = np.where(done, 0, page)
+        return state._replace(page=page), _Info(moved, np.full(len(page), 10.0), done)
+
+    return reset_to, step, ActionGrid()
+
+
+def test_mjx_table_lanes_finish_each_protocol_on_its_own():
+    """Every (method, scene) of a table runs as lanes of one batch: each lane's protocol ends on
+    its own terms, finished lanes stop counting, and one policy is called once per step."""
+    from flipbot_jax.evaluation import run_protocols_mjx
+
+    calls = []
+
+    def take_one(depth, ft):
+        calls.append(len(depth))
+        return np.tile([0.0, 3.0, 0.0, 1.0], (len(depth), 1))
+
+    def take_none(depth, ft):
+        return np.tile([0.0, -6.0, 0.0, 1.0], (len(depth), 1))
+
+    jobs = [("good", take_one, "book", PRINTER, 0.0), ("good", take_one, "single", COATED, 30.0),
+            ("bad", take_none, "box", PLASTIC, 60.0)]
+    done = []
+    res = run_protocols_mjx(jobs, seed=0, single_attempts=7, batch=2,
+                            physics=_counting_physics(), on_done=lambda j, r: done.append(j))
+    assert [(r.method, r.scenario, r.paper, r.tilt) for r in res] == [
+        ("good", "book", "printer", 0.0), ("good", "single", "coated", 30.0),
+        ("bad", "box", "plastic", 60.0)]
+    book, single, box = res
+    assert (book.attempts, book.successes) == (2 * 57, 2 * 57)   # 60 pages, 3 stay dynamic
+    assert (single.attempts, single.successes) == (2 * 7, 2 * 7)
+    assert (box.attempts, box.successes) == (2 * 160, 0)           # the 4 x 40 attempt cap
+    assert book.robot_s == pytest.approx(10.0 * book.attempts)
+    assert sorted(done) == [0, 1, 2] and done[0] == 1               # the short protocol first
+    assert set(calls) == {4}                                        # both 'good' jobs, one call

@@ -5,18 +5,23 @@
 out=${1:?output folder}; shift
 export PYTHONUNBUFFERED=1
 log=$out/log.txt
+end=$(( $(date +%s) + ${SESSION_S:-580} ))   # the whole batch ends by then
 run() {   # name, time limit (s), command...
   local name=$1 limit=$2; shift 2
+  local left=$(( end - $(date +%s) ))
+  (( left < limit )) && limit=$left
+  (( limit < 30 )) && { echo "== $name skipped: no time left" >> "$log"; return; }
   echo "== $name $(date -u +%T)" >> "$log"
   timeout "$limit" python3 "$@" > "$out/$name.json" 2>> "$log"
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
 for job in "$@"; do case $job in
-  train) run train_gpu 290 bench/train_speed.py --json --preset gpu --set max_minutes=1.9 \
-           --out /tmp/train_gpu
+  train) run train_gpu 200 bench/train_speed.py --json --preset gpu --set max_minutes=1.9 \
+           --out /tmp/train_gpu   # killed in the final evaluation is fine: summary.json has init_s
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
   table) run table 280 eval.py --checkpoint .gpu_runs/cpu --no-prop-checkpoint .gpu_runs/cpu_no_prop \
-           --physics mjx --batch 2 --seed 0 --out "$out/table" --json ;;
+           --physics mjx --batch 2 --seed 0 --out "$out/table" --json
+         [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
   sweep) run sweep 300 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set iterations=6 --set learning_starts=64 ;;
   throughput) run throughput 200 bench/env_throughput.py --json --batch 4096 --iters 2 ;;

@@ -6,6 +6,7 @@
     python train.py --set sac.learning_rate=1e-3 --set num_envs=32
     python train.py --no-prop                # the Flipbot-w/o prop ablation
     python train.py --sweep examples/sweep.toml --out runs/sweep   # a batched sweep (README)
+    python train.py --sweep examples/sweep.toml --resume runs/sweep    # after a crash
 
 Several hosts: start the same command on each with --coordinator HOST:PORT
 --num-processes N --process-id I (jax.distributed); results are written by process 0.
@@ -99,17 +100,21 @@ def main(argv=None) -> int:
 def run_sweep(args) -> int:
     from flipbot_jax import sweep
 
-    if args.resume or args.no_prop or args.seed is not None:
-        print("train.py: error: with --sweep, put no_prop and seeds in the sweep file; "
-              "--resume is not supported for sweeps", file=sys.stderr)
+    if args.no_prop or args.seed is not None or (args.resume and args.out
+                                                   and args.resume != args.out):
+        print("train.py: error: with --sweep, put no_prop and seeds in the sweep file, and "
+              "give the folder to continue as --resume OUT (not also a different --out)",
+              file=sys.stderr)
         return 2
+    out = Path(args.resume or args.out or f"runs/sweep_{Path(args.sweep).stem}")
     try:
         spec = sweep.load_sweep(Path(args.sweep), parse_set(args.set))
+        if args.resume:
+            sweep.read_progress(out, spec)
     except ValueError as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
-    out = Path(args.out or f"runs/sweep_{Path(args.sweep).stem}")
-    rows = sweep.run_sweep(spec, out, progress=not args.no_progress)
+    rows = sweep.run_sweep(spec, out, progress=not args.no_progress, resume=bool(args.resume))
     import jax
 
     if jax.process_index() == 0:

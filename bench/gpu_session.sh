@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
 #   bench/gpu_session.sh OUT table sweep     # any of: train table sweep throughput landscape
-# The table needs the two CPU runs' checkpoints under .gpu_runs/{cpu,cpu_no_prop}.
+# The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
+# their newest checkpoint folder is all it reads).
 out=${1:?output folder}; shift
 export PYTHONUNBUFFERED=1
 log=$out/log.txt
@@ -19,7 +20,7 @@ for job in "$@"; do case $job in
   train) run train_gpu 200 bench/train_speed.py --json --preset gpu --set max_minutes=1.9 \
            --out /tmp/train_gpu   # killed in the final evaluation is fine: summary.json has init_s
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
-  table) run table 280 eval.py --checkpoint .gpu_runs/cpu --no-prop-checkpoint .gpu_runs/cpu_no_prop \
+  table) run table 280 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
            --physics mjx --batch 2 --seed 0 --out "$out/table" --json
          [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
   sweep) run sweep 300 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \

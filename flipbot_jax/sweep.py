@@ -16,7 +16,8 @@ Every other key changes shapes or the program (batch size, gradient steps per it
 width, encoder) and starts a new group, compiled separately. Members are stacked on a leading
 axis that is sharded over all devices (of all processes, after `jax.distributed.initialize`);
 a member whose loss or parameters go non-finite is frozen at its last finite state and marked
-failed, without stopping the others.
+failed, without stopping the others. Finished groups are recorded as they end, so a crashed
+sweep resumes at the first unfinished group.
 """
 
 from __future__ import annotations
@@ -276,24 +277,46 @@ def _keep_finite(new, old, metrics):
 
 # --- the sweep ---------------------------------------------------------------------------------
 
+PROGRESS_FILE = "sweep_progress.json"
+METRIC_COLUMNS = ("member", "iteration", "attempts", "robot_hours", "wall_s")
+
+
 def run_sweep(spec: SweepSpec, out: Path, progress: bool = True, export: bool = True,
-              mesh: Mesh | None = None) -> list[dict]:
-    """Train every member; write the results once (process 0); returns one row per member."""
+              mesh: Mesh | None = None, resume: bool = False) -> list[dict]:
+    """Train every member; write the results once (process 0); returns one row per member.
+
+    After each group, its rows and curves go to `out/sweep_progress.json` and a new best
+    member's checkpoint to `out/best/`, so `resume=True` after a crash retrains only the
+    groups that had not finished (the sweep file must not have changed)."""
     out = Path(out)
     writer = jax.process_index() == 0
     if writer:
         out.mkdir(parents=True, exist_ok=True)
     groups = spec.groups()
+    state = dict(members=_fingerprint(spec), groups={}, best=None, best_summary={})
+    if resume:
+        state = read_progress(out, spec)
+    finished = {int(g): v for g, v in state["groups"].items()}
     total = sum(g[0].cfg.iterations for g in groups)
     bar = _progress(total, progress and writer)
     curves: dict[int, list[dict]] = {}
-    rows, best = [], None
+    rows = []
     metrics_path = out / "sweep_metrics.csv"
-    if writer:
+    if writer:   # on resume, only the finished groups' lines are kept
         with metrics_path.open("w", newline="") as f:
-            csv.writer(f).writerow(("member", "iteration", "attempts", "robot_hours", "wall_s")
-                                   + STAT_FIELDS + METRIC_KEYS + ("failed",))
+            w = csv.writer(f)
+            w.writerow(METRIC_COLUMNS + STAT_FIELDS + METRIC_KEYS + ("failed",))
+            for g in sorted(finished):
+                for index, curve in finished[g]["curves"].items():
+                    w.writerows(_metric_line(int(index), it, r) for it, r in enumerate(curve))
     for g, members in enumerate(groups):
+        if g in finished:
+            for m in members:
+                curves[m.index] = finished[g]["curves"][str(m.index)]
+            rows += finished[g]["rows"]
+            if bar is not None:
+                bar.update(members[0].cfg.iterations)
+            continue
         runner = GroupRunner(members, mesh)
 
         def record(it, attempts, wall, stats, metrics, failed, robot_s):
@@ -303,8 +326,7 @@ def run_sweep(spec: SweepSpec, out: Path, progress: bool = True, export: bool = 
                            robot_hours=robot_s[j] / 3600.0, wall_s=wall, failed=bool(failed[j]),
                            **{k: float(metrics[k][j]) for k in METRIC_KEYS})
                 curves.setdefault(m.index, []).append(row)
-                lines.append((m.index, it + 1, attempts, row["robot_hours"], wall)
-                             + tuple(row[k] for k in STAT_FIELDS + METRIC_KEYS) + (int(failed[j]),))
+                lines.append(_metric_line(m.index, it, row))
             if writer:
                 with metrics_path.open("a", newline="") as f:
                     csv.writer(f).writerows(lines)
@@ -315,25 +337,101 @@ def run_sweep(spec: SweepSpec, out: Path, progress: bool = True, export: bool = 
                 bar.update(1)
 
         learners, failed = train_group(runner, record)
-        for j, m in enumerate(members):
-            row = member_row(m, curves[m.index], bool(failed[j]))
-            rows.append(row)
-            if not row["failed"] and (best is None or _rank_key(row) < _rank_key(best[0])):
-                best = (row, runner, learners, j)
+        group_rows = [member_row(m, curves[m.index], bool(failed[j]))
+                      for j, m in enumerate(members)]
+        rows += group_rows
+        ok = [j for j, r in enumerate(group_rows) if not r["failed"]]
+        if ok:
+            j = min(ok, key=lambda j: _rank_key(group_rows[j]))
+            if state["best"] is None or _rank_key(group_rows[j]) < _rank_key(state["best"]):
+                state["best"] = group_rows[j]
+                state["best_summary"] = _replace_best(
+                    runner, runner.slots[j], runner.member_state(learners, j), out, export)
+        state["groups"][str(g)] = dict(rows=group_rows,
+                                       curves={str(m.index): curves[m.index] for m in members})
+        if writer:
+            _write_json(out / PROGRESS_FILE, state)
     if bar is not None:
         bar.close()
     rows.sort(key=_rank_key)
     summary = dict(members=len(rows), groups=len(groups), devices=jax.device_count(),
                    processes=jax.process_count())
-    if best is not None:
-        row, runner, learners, j = best
-        learner = runner.member_state(learners, j)
-        summary["best"] = row["member"]
-        summary.update(_save_best(runner, runner.slots[j], learner, out / "best", export))
+    if state["best"] is not None:
+        summary["best"] = state["best"]["member"]
+        summary.update(state["best_summary"])
     if writer:
         write_results(rows, curves, spec, out)
         (out / "sweep.json").write_text(json.dumps(dict(summary, rows=rows), indent=1))
     return rows
+
+
+def _metric_line(index: int, it: int, row: dict) -> tuple:
+    return ((index, it + 1, row["attempts"], row["robot_hours"], row["wall_s"])
+            + tuple(row[k] for k in STAT_FIELDS + METRIC_KEYS) + (int(row["failed"]),))
+
+
+def _fingerprint(spec: SweepSpec) -> list:
+    """What a resumed sweep must share with the one it continues (JSON form)."""
+    return json.loads(json.dumps([dict(member=m.index, name=m.name, config=m.cfg.to_dict())
+                                  for m in spec.members()]))
+
+
+def read_progress(out: Path, spec: SweepSpec) -> dict:
+    """The progress file of a sweep to resume; errors (missing, malformed, another sweep)
+    raise ValueError before anything compiles."""
+    path = out / PROGRESS_FILE
+    if not path.is_file():
+        raise ValueError(f"--resume: {path} does not exist (no group of this sweep finished)")
+    try:
+        state = json.loads(path.read_text())
+        members, groups = state["members"], state["groups"]
+        state["best"], state["best_summary"]
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ValueError(f"--resume: {path} is not a sweep progress file ({err})") from None
+    if members != _fingerprint(spec):
+        raise ValueError(f"--resume: the sweep file differs from the one that {path} was "
+                         "written for (members, values or settings changed)")
+    if state["best"] is not None and not (out / "best").is_dir():
+        if (out / "best.old").is_dir():   # a crash between the two renames of _replace_best
+            (out / "best.old").rename(out / "best")
+        else:
+            raise ValueError(f"--resume: {out / 'best'} (the best member so far) is missing")
+    return dict(state, groups=groups)
+
+
+def _write_json(path: Path, obj) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(obj, indent=1))
+    tmp.replace(path)
+
+
+def _sync(name: str) -> None:
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        multihost_utils.sync_global_devices(name)
+
+
+def _replace_best(runner, member, learner, out: Path, export: bool) -> dict:
+    """Write a new best member to out/best.staging, then swap it in for out/best."""
+    import shutil
+
+    staging, best, old = out / "best.staging", out / "best", out / "best.old"
+    if jax.process_index() == 0:
+        for folder in (staging, old):
+            if folder.exists():
+                shutil.rmtree(folder)
+    _sync("best: staging cleared")
+    summary = _save_best(runner, member, learner, staging, export)
+    _sync("best: staged")
+    if jax.process_index() == 0:
+        if best.exists():
+            best.rename(old)
+        staging.rename(best)
+        if old.exists():
+            shutil.rmtree(old)
+    _sync("best: in place")
+    return summary
 
 
 def train_group(runner: GroupRunner, on_iteration=None, edit_init=None):

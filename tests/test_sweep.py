@@ -142,6 +142,55 @@ def test_sweep_outputs_and_two_devices_match_one(tmp_path):
                                metrics_table(one / "sweep_metrics.csv"), atol=1e-5, rtol=0)
 
 
+TWO_GROUPS_TOML = """
+preset = "tiny"
+seeds = [0]
+[set]
+iterations = 2
+eval_attempts = 4
+[grid]
+"sac.hidden" = [[16, 16], [32, 32]]
+"""
+
+
+def test_resume_after_a_crash_retrains_only_unfinished_groups(tmp_path, monkeypatch):
+    spec_path = write(tmp_path, TWO_GROUPS_TOML)
+    spec = sweep.load_sweep(spec_path)
+    straight, crashed = tmp_path / "straight", tmp_path / "crashed"
+    want = sweep.run_sweep(spec, straight, progress=False, export=False)
+    with pytest.raises(ValueError, match="does not exist"):
+        sweep.read_progress(crashed, spec)
+
+    real, calls = sweep.train_group, []
+
+    def crash_in_second_group(runner, *args, **kw):
+        calls.append(len(calls))
+        if len(calls) == 2:
+            raise RuntimeError("killed")
+        return real(runner, *args, **kw)
+
+    monkeypatch.setattr(sweep, "train_group", crash_in_second_group)
+    with pytest.raises(RuntimeError, match="killed"):
+        sweep.run_sweep(spec, crashed, progress=False, export=False)
+    assert len(json.loads((crashed / "sweep_progress.json").read_text())["groups"]) == 1
+    assert (crashed / "best" / "checkpoints").is_dir()
+
+    calls.clear()
+    got = sweep.run_sweep(spec, crashed, progress=False, export=False, resume=True)
+    assert len(calls) == 1                                    # only the unfinished group
+    drop = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+    assert drop(got) == drop(want)
+    np.testing.assert_array_equal(metrics_table(crashed / "sweep_metrics.csv"),
+                                  metrics_table(straight / "sweep_metrics.csv"))
+    assert json.loads((crashed / "sweep.json").read_text())["best"] == want[0]["member"]
+
+    other = write(tmp_path, TWO_GROUPS_TOML.replace("iterations = 2", "iterations = 3"), "o.toml")
+    with pytest.raises(ValueError, match="differs"):
+        sweep.read_progress(crashed, sweep.load_sweep(other))
+    res = run_train(["--sweep", str(other), "--resume", str(crashed)])
+    assert res.returncode == 2 and "differs" in res.stderr
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("localhost", 0))

@@ -93,13 +93,6 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
                        robot_s, infer_s)
 
 
-def run_protocol_mjx(policy, method: str, scenario: str, paper: Paper, tilt: float, seed: int,
-                     single_attempts: int = 100, batch: int = 4, sim_cfg=None) -> SceneResult:
-    """One scene's protocol with MJX physics (the JAX env); the policy gets NumPy arrays."""
-    return run_protocols_mjx([(method, policy, scenario, paper, tilt)], seed, single_attempts,
-                             batch, sim_cfg)[0]
-
-
 def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 4, sim_cfg=None,
                       on_done=None, ft_noise: float = 0.002, depth_noise: float = 3e-4,
                       physics=None) -> list[SceneResult]:

@@ -384,11 +384,12 @@ def read_progress(out: Path, spec: SweepSpec) -> dict:
         raise ValueError(f"--resume: {path} does not exist (no group of this sweep finished)")
     try:
         state = json.loads(path.read_text())
-        members, groups = state["members"], state["groups"]
-        state["best"], state["best_summary"]
-    except (json.JSONDecodeError, KeyError, TypeError) as err:
-        raise ValueError(f"--resume: {path} is not a sweep progress file ({err})") from None
-    if members != _fingerprint(spec):
+    except json.JSONDecodeError as err:
+        raise ValueError(f"--resume: {path} is not valid JSON: {err}") from None
+    fields = ("members", "groups", "best", "best_summary")
+    if not isinstance(state, dict) or any(k not in state for k in fields):
+        raise ValueError(f"--resume: {path} is not a sweep progress file (fields: {fields})")
+    if state["members"] != _fingerprint(spec):
         raise ValueError(f"--resume: the sweep file differs from the one that {path} was "
                          "written for (members, values or settings changed)")
     if state["best"] is not None and not (out / "best").is_dir():
@@ -396,7 +397,7 @@ def read_progress(out: Path, spec: SweepSpec) -> dict:
             (out / "best.old").rename(out / "best")
         else:
             raise ValueError(f"--resume: {out / 'best'} (the best member so far) is missing")
-    return dict(state, groups=groups)
+    return state
 
 
 def _write_json(path: Path, obj) -> None:

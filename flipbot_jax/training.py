@@ -332,12 +332,15 @@ def evaluate(trainer: Trainer, learner, key, attempts: int | None = None) -> flo
     n = attempts or trainer.cfg.eval_attempts
     batch = min(n, trainer.cfg.num_envs * 4)
     act = jax.jit(lambda d, f: trainer.sac.act(learner, d, f, None, deterministic=True))
+    if trainer.cfg.backend == "mjx":   # compiled once, not once per batch of attempts
+        reset = jax.jit(lambda k: trainer.env.batch_reset(k, batch))
+        step = jax.jit(trainer.env.batch_step)
     succ, done = 0.0, 0
     while done < n:
         key, k = jax.random.split(key)
         if trainer.cfg.backend == "mjx":
-            es = jax.jit(lambda k: trainer.env.batch_reset(k, batch))(k)
-            _, info = jax.jit(trainer.env.batch_step)(es, act(es.swipe.obs.depth, es.swipe.obs.ft))
+            es = reset(k)
+            _, info = step(es, act(es.swipe.obs.depth, es.swipe.obs.ft))
         else:
             es = trainer.env.reset(k, batch)
             _, info = trainer.env.step(es, np.asarray(act(es.obs["depth"], es.obs["ft"])))

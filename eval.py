@@ -10,7 +10,9 @@ flipbot_no_prop (--no-prop-checkpoint), flipbot (--checkpoint), exported (--poli
 (--fixed-action). Prints rows {scenario, paper, tilt, method, sr, sr_low, sr_high, pph,
 attempts} (95% Wilson interval; PPH = successful flips per hour of simulated robot time plus
 measured inference) and writes OUT_DIR/table.md (laid out like the paper's Table III),
-table.csv and table.png (grouped bars).
+table.csv and table.png (grouped bars). Each scene's row is appended to
+OUT_DIR/rows_so_far.jsonl as it finishes (removed once the table is written), so a run that
+dies keeps what it finished.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 
@@ -88,13 +91,27 @@ def main(argv=None) -> int:
             for ph in physics]
     rows: list = [None] * len(jobs)
     bar = tqdm(total=len(jobs), desc="scenes", disable=args.json)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    so_far = out / "rows_so_far.jsonl"   # each finished scene at once: kept if the run dies
+    so_far.write_text("")
+    t_start = time.time()
+
+    def record(i, row):
+        rows[i] = row
+        done = sum(r is not None for r in rows)
+        with so_far.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        bar.update(1)
+        if args.json:   # the bar is off: progress on stderr
+            print(f"eval.py: {done}/{len(jobs)} scenes done, {time.time() - t_start:.0f} s",
+                  file=sys.stderr, flush=True)
     mjx_jobs = [i for i, job in enumerate(jobs) if job[4] == "mjx"]
     if mjx_jobs:   # every MJX scene as lanes of one batch: one compiled step serves them all
         from flipbot_jax.evaluation import run_protocols_mjx
 
         def finished(k, res):
-            rows[mjx_jobs[k]] = res.row() | {"physics": "mjx"}
-            bar.update(1)
+            record(mjx_jobs[k], res.row() | {"physics": "mjx"})
 
         run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
                            for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
@@ -106,12 +123,12 @@ def main(argv=None) -> int:
         csim = csim or CSimulator(SimConfig())
         res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt, args.seed,
                            args.single_attempts, args.batch)
-        rows[i] = res.row() | {"physics": "c"}
-        bar.update(1)
+        record(i, res.row() | {"physics": "c"})
     bar.close()
     from flipbot_jax.table import write_all
 
-    paths = write_all(rows, Path(args.out))
+    paths = write_all(rows, out)
+    so_far.unlink()
     if args.json:
         print(json.dumps(rows))
     else:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
-#   bench/gpu_session.sh OUT table sweep     # any of: train table sweep throughput landscape
+#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput landscape
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads).
 out=${1:?output folder}; shift
@@ -17,13 +17,15 @@ run() {   # name, time limit (s), command...
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
 for job in "$@"; do case $job in
-  train) run train_gpu 200 bench/train_speed.py --json --preset gpu --set max_minutes=1.9 \
-           --out /tmp/train_gpu   # killed in the final evaluation is fine: summary.json has init_s
+  train) run train_gpu 260 bench/train_speed.py --json --preset gpu --set iterations=12 --no-eval \
+           --out /tmp/train_gpu   # cold start to 90%, the iteration compiled beside the reset
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
+  train_sequential) run train_sequential 220 bench/train_speed.py --json --preset gpu \
+           --set iterations=2 --no-eval --no-compile-ahead ;;   # the same, compiled one by one
   table) run table 280 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
            --physics mjx --batch 2 --seed 0 --out "$out/table" --json
          [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
-  sweep) run sweep 300 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
+  sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set iterations=6 --set learning_starts=64 ;;
   throughput) run throughput 200 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
   landscape) run landscape 140 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;

@@ -27,6 +27,9 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--out", default=None)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--no-eval", action="store_true", help="skip the final evaluation")
+    ap.add_argument("--no-compile-ahead", action="store_true",
+                    help="compile the iteration after the reset, not beside it (MJX)")
     args = ap.parse_args(argv)
 
     import jax
@@ -37,7 +40,9 @@ def main(argv=None):
     cfg = training.with_overrides(training.PRESETS[args.preset], train_cli.parse_set(args.set))
     out = Path(args.out or tempfile.mkdtemp(prefix="train_speed_"))
     t0 = time.time()
-    summary = training.train(cfg, out, progress=False, export=False)
+    summary = training.train(cfg, out, progress=False, export=False,
+                             final_eval=not args.no_eval,
+                             compile_ahead=not args.no_compile_ahead)
     total = time.time() - t0
     rows = list(csv.DictReader((out / "metrics.csv").open()))
     sr = [float(r["success_rate"]) for r in rows]
@@ -62,7 +67,9 @@ def main(argv=None):
         "seconds_to_90pct": summary["init_s"] + float(rows[to90]["wall_s"]) if to90 is not None else None,
         "attempts_to_90pct": int(float(rows[to90]["attempts"])) if to90 is not None else None,
         "final_training_success_rate": summary["final_success_rate"],
-        "eval_success_rate": summary["eval_success_rate"],
+        "eval_success_rate": summary.get("eval_success_rate"),
+        "compile_ahead": not args.no_compile_ahead,
+        "first_iteration_s": float(rows[0]["wall_s"]),
         "total_s": total,
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=1))

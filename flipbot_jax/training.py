@@ -9,6 +9,7 @@ and checkpoints.
 
 from __future__ import annotations
 
+import concurrent.futures
 import csv
 import dataclasses
 import json
@@ -150,12 +151,28 @@ class Trainer:
             self.env = PaperStackEnv(env_cfg)
             self._iteration = jax.jit(self._mjx_iteration)
             self._reset = jax.jit(self._reset_fn)
+            self._iteration_ahead = None   # a Future of the compiled iteration (compile_ahead)
         else:
             from flipbot_jax.cenv import CPaperStackEnv
 
             self.env = CPaperStackEnv(env_cfg)
             self._act = jax.jit(self._choose_action)
             self._learn = jax.jit(self._learn_step)
+
+    def compile_ahead(self, key: jax.Array) -> bool:
+        """Start compiling the MJX training iteration in a background thread, so that it
+        compiles while the caller's reset compiles and runs (both contain the swipe; XLA
+        compiles outside the GIL). Only for the default hyperparameters on one local device,
+        where the argument layout is known before the reset has run. Returns whether it
+        started; `iteration` then waits for it."""
+        if self.cfg.backend != "mjx" or jax.local_device_count() != 1:
+            return False
+        learner, env_state = jax.eval_shape(lambda k: self.init(k, shard=False), key)
+        pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="compile_ahead")
+        self._iteration_ahead = pool.submit(
+            lambda: self._iteration.lower(learner, env_state, 0, key).compile())
+        pool.shutdown(wait=False)
+        return True
 
     def init(self, key: jax.Array, hyper=None, shard: bool = True):
         """Learner and env state from one key; `hyper` (a sweep member's) defaults to the
@@ -210,6 +227,9 @@ class Trainer:
     def iteration(self, learner, env_state, attempts: int, key):
         """One training iteration; returns new states, the step info (NumPy) and metrics."""
         if self.cfg.backend == "mjx":
+            if self._iteration_ahead is not None:   # the ahead-of-time compiled iteration
+                self._iteration = self._iteration_ahead.result()
+                self._iteration_ahead = None
             learner, env_state, info, metrics = self._iteration(learner, env_state, attempts, key)
         else:
             obs = env_state.obs
@@ -247,7 +267,7 @@ METRIC_FIELDS = ("iteration", "attempts", "success_rate", "robot_hours", "wall_s
 
 
 def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = True,
-          export: bool = True) -> dict:
+          export: bool = True, final_eval: bool = True, compile_ahead: bool = True) -> dict:
     """Run (or resume) training into `out`; returns a summary dict."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -256,6 +276,8 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
     trainer = Trainer(cfg)
     manager = ckpt_lib.manager(out / "checkpoints", cfg.keep_checkpoints)
     key = jax.random.PRNGKey(cfg.seed)
+    if compile_ahead and not resume:   # a restored state's layout is known only once read
+        trainer.compile_ahead(key)
     learner, env_state = trainer.init(key)
     start_it, attempts, robot_s, wall_offset = 0, 0, 0.0, 0.0
     if resume:
@@ -318,8 +340,9 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
                    final_success_rate=float(np.mean([r["success_rate"] for r in rows[-5:]]))
                    if rows else 0.0)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))   # kept if eval dies
-    summary["eval_success_rate"] = evaluate(trainer, learner, jax.random.fold_in(key, 10**6))
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if final_eval:
+        summary["eval_success_rate"] = evaluate(trainer, learner, jax.random.fold_in(key, 10**6))
+        (out / "summary.json").write_text(json.dumps(summary, indent=1))
     if export:
         from flipbot_jax.export import export_policy
 

@@ -41,7 +41,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", action="append", default=None)
     ap.add_argument("--paper", action="append", default=None, help="name or JSON paper file")
     ap.add_argument("--tilt", action="append", type=float, default=None)
-    ap.add_argument("--single-attempts", type=int, default=100)
+    ap.add_argument("--single-attempts", type=int, default=100,
+                    help="attempts on the lone sheet per scene, shared over the --batch copies")
     ap.add_argument("--batch", type=int, default=4, help="stacks evaluated in parallel per scene")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")

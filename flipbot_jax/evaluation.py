@@ -3,8 +3,9 @@ MJX with every scene of a table as lanes of one batch.
 
 A policy is `act(depth (n, r, r), ft (n, 6)) -> (n, 4)` grid values (mm, mm, deg, close).
 Protocols (the paper's): book = flip every page from the first to the last, box = take sheets
-out until the box is empty, single = a fixed number of attempts on a lone sheet. A stack is
-"empty" when only the dynamic top layers are left. Success = strictly one sheet.
+out until the box is empty, single = a fixed number of attempts on a lone sheet (shared over
+the scene's parallel copies: each is independent). A stack is "empty" when only the dynamic top
+layers are left. Success = strictly one sheet.
 """
 
 from __future__ import annotations
@@ -54,10 +55,19 @@ class SceneResult:
                     sr=self.sr, sr_low=lo, sr_high=hi, pph=self.pph, attempts=self.attempts)
 
 
+def attempt_limit(scenario: str, single_attempts: int, batch: int) -> int:
+    """Attempts one stack may make: its share of the single scene's attempts (the copies
+    together make at least `single_attempts`), else 4 per page (a failing policy must end)."""
+    if scenario == "single":
+        return -(-single_attempts // batch)
+    return 4 * DEFAULT_PAGES[scenario]
+
+
 def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Paper,
                  tilt: float, seed: int, single_attempts: int = 100, batch: int = 1,
                  ft_noise: float = 0.002, depth_noise: float = 3e-4) -> SceneResult:
-    """Run one scene's protocol with `batch` stacks in parallel (each runs the whole protocol)."""
+    """Run one scene's protocol with `batch` stacks in parallel (each book or box runs the
+    whole protocol; the single scene's attempts are shared over the copies)."""
     rng = np.random.default_rng(seed)
     n_pages = DEFAULT_PAGES[scenario]
     k = csim.cfg.geometry.n_sheets
@@ -65,7 +75,7 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
     attempts = np.zeros(batch, dtype=int)
     done = np.zeros(batch, dtype=bool)
     successes, robot_s, infer_s = 0, 0.0, 0.0
-    limit = single_attempts if scenario == "single" else 4 * n_pages
+    limit = attempt_limit(scenario, single_attempts, batch)
     while not done.all():
         live = np.nonzero(~done)[0]
         # nominal paper, sensor noise and a gripper calibration error per attempt
@@ -86,8 +96,7 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
             attempts[i] += 1
             if scenario != "single":
                 pages[i] += moved[j]
-            if (scenario == "single" and attempts[i] >= single_attempts) or \
-               (scenario != "single" and n_pages - pages[i] <= k) or attempts[i] >= limit:
+            if (scenario != "single" and n_pages - pages[i] <= k) or attempts[i] >= limit:
                 done[i] = True
     return SceneResult(scenario, paper.name, tilt, method, int(attempts.sum()), successes,
                        robot_s, infer_s)
@@ -119,8 +128,7 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
                                 pad_offset_m=3e-4 * rng.standard_normal(2))
               for j in lane_job]
     state = reset_to(jax.tree.map(jnp.asarray, stack_scenes(scenes)), jax.random.PRNGKey(seed))
-    limit = np.array([single_attempts if jobs[j][2] == "single" else 4 * DEFAULT_PAGES[jobs[j][2]]
-                      for j in lane_job])
+    limit = np.array([attempt_limit(jobs[j][2], single_attempts, batch) for j in lane_job])
     groups = {}   # one call per distinct policy, over all its lanes
     for j, job in enumerate(jobs):
         groups.setdefault(id(job[1]), (job[1], []))[1].append(j)

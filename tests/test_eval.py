@@ -37,6 +37,7 @@ def test_same_seed_same_table_and_outputs(capsys, tmp_path):
     first = run_eval(capsys, tmp_path / "a")
     second = run_eval(capsys, tmp_path / "b")
     assert [r["method"] for r in first] == ["flexflip", "flexflip"]
+    assert [r["attempts"] for r in first] == [4, 4]   # 4 single attempts shared over 2 copies
     for r, s in zip(first, second):
         assert {k: r[k] for k in ("scenario", "paper", "tilt", "sr", "sr_low", "sr_high",
                                   "attempts")} == \
@@ -133,7 +134,7 @@ def test_mjx_table_lanes_finish_each_protocol_on_its_own():
         ("bad", "box", "plastic", 60.0)]
     book, single, box = res
     assert (book.attempts, book.successes) == (2 * 57, 2 * 57)   # 60 pages, 3 stay dynamic
-    assert (single.attempts, single.successes) == (2 * 7, 2 * 7)
+    assert (single.attempts, single.successes) == (2 * 4, 2 * 4)   # 7 shared over 2 copies
     assert (box.attempts, box.successes) == (2 * 160, 0)           # the 4 x 40 attempt cap
     assert book.robot_s == pytest.approx(10.0 * book.attempts)
     assert sorted(done) == [0, 1, 2] and done[0] == 1               # the short protocol first

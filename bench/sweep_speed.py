@@ -22,8 +22,14 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 def timed_group(members, sweep):
     marks = []
     t0 = time.time()
+
+    def mark(*_):   # each iteration's end, also on stderr: a run cut short still tells
+        marks.append(time.time())
+        print(f"sweep_speed: {len(members)} member(s), iteration {len(marks)} at "
+              f"{marks[-1] - t0:.1f} s", file=sys.stderr, flush=True)
+
     runner = sweep.GroupRunner(members)
-    sweep.train_group(runner, lambda *a: marks.append(time.time()))
+    sweep.train_group(runner, mark)
     total = time.time() - t0
     steady = (marks[-1] - marks[0]) / (len(marks) - 1) if len(marks) > 1 else None
     return dict(total_s=total, first_iteration_s=marks[0] - t0, steady_iteration_s=steady)

@@ -9,6 +9,32 @@ import jax.numpy as jnp
 from flax import struct
 
 
+def transition_bytes(depth_shape: tuple[int, int]) -> int:
+    """Bytes one stored transition takes (float16 depth, float32 F/T, action, reward)."""
+    return 2 * depth_shape[0] * depth_shape[1] + 4 * (6 + 4 + 1)
+
+
+def device_bytes_limit() -> int | None:
+    """What the first local device's allocator may hold (None where it does not say: CPU)."""
+    stats = jax.local_devices()[0].memory_stats() or {}
+    return stats.get("bytes_limit")
+
+
+def check_fits(capacity: int, buffers_per_device: int, depth_shape: tuple[int, int],
+               bytes_limit: int | None) -> None:
+    """Refuse, before anything compiles, a replay buffer that cannot fit: an iteration holds
+    the old and the new buffer of each member on the device."""
+    if not bytes_limit:
+        return
+    need = 2 * buffers_per_device * capacity * transition_bytes(depth_shape)
+    if need > 0.9 * bytes_limit:
+        raise ValueError(
+            f"train field 'buffer_size' = {capacity} needs {need / 2**30:.1f} GiB on each device "
+            f"({buffers_per_device} member(s) per device, old and new buffer), more than 90% of "
+            f"the {bytes_limit / 2**30:.1f} GiB it may use: lower buffer_size or the members "
+            "per device")
+
+
 @struct.dataclass
 class Batch:
     depth: Any    # (n, res, res) float16, m

@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
+from flipbot_jax import replay
 from flipbot_jax.outcome import MODES
 from flipbot_jax.training import PRESETS, TrainConfig, Trainer, with_overrides
 
@@ -150,6 +151,9 @@ class GroupRunner:
         self.slots = members + [members[-1]] * (self.size - len(members))
         self.cfg = dataclasses.replace(members[0].cfg, seed=0)
         self.trainer = Trainer(self.cfg)
+        res = self.trainer.env.cfg.sim.camera.resolution
+        replay.check_fits(self.cfg.buffer_size, self.size // n_dev, (res, res),
+                          replay.device_bytes_limit())
         self.sharding = NamedSharding(self.mesh, P("members"))
         self.replicated = NamedSharding(self.mesh, P())
         idx_map = self.sharding.addressable_devices_indices_map((self.size,))
@@ -266,13 +270,19 @@ def _member_finite(learner, metrics):
 
 
 def _keep_finite(new, old, metrics):
+    """Members whose update went non-finite get their old networks, optimiser states and
+    normaliser back. The replay buffer is taken from `new` as it is: it only gained the
+    iteration's transitions, whose observations are guarded finite and whose actions came from
+    the old parameters; selecting it too would copy the largest state (32 members of 100,000
+    transitions: 23 GB) for nothing."""
     ok = jax.vmap(_member_finite)(new, metrics)
 
     def pick(a, b):
         shape = (-1,) + (1,) * (a.ndim - 1)
         return jnp.where(ok.reshape(shape), a, b)
 
-    return jax.tree.map(pick, new, old), ok
+    kept = jax.tree.map(pick, new.replace(buffer=None), old.replace(buffer=None))
+    return kept.replace(buffer=new.buffer), ok
 
 
 # --- the sweep ---------------------------------------------------------------------------------

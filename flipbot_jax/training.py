@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from flipbot_jax import checkpoint as ckpt_lib
+from flipbot_jax import replay
 from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
 from flipbot_jax.outcome import MODES
 from flipbot_jax.sac import SAC, SACConfig
@@ -146,6 +147,7 @@ class Trainer:
         self.cfg = cfg
         env_cfg = EnvConfig(sim=sim_config(cfg), scenes=cfg.scenes)
         res = env_cfg.sim.camera.resolution
+        replay.check_fits(cfg.buffer_size, 1, (res, res), replay.device_bytes_limit())
         self.sac = SAC(cfg.sac, (res, res))
         if cfg.backend == "mjx":
             self.env = PaperStackEnv(env_cfg)

@@ -58,3 +58,17 @@ def test_replay_keeps_invalid_rows_out():
     assert int(state.buffer.size) == 2
     assert float(state.buffer.data.reward.max()) == 1.0
     assert float(state.normalizer.count) > 1.9
+
+
+def test_replay_that_cannot_fit_the_device_is_refused_naming_the_field():
+    import pytest
+
+    from flipbot_jax import replay
+
+    per = replay.transition_bytes((60, 60))
+    assert per == 2 * 3600 + 44
+    # 32 members of 100,000 transitions, old and new buffer: about 43 GiB
+    replay.check_fits(100_000, 32, (60, 60), bytes_limit=64 * 2**30)
+    with pytest.raises(ValueError, match="buffer_size"):
+        replay.check_fits(100_000, 32, (60, 60), bytes_limit=40 * 2**30)
+    replay.check_fits(10**9, 32, (60, 60), bytes_limit=None)   # no limit known (CPU): no check

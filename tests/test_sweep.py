@@ -106,6 +106,9 @@ def test_failed_member_is_isolated(tmp_path):
 
     broken, failed = sweep.train_group(runner, edit_init=poison)
     assert failed.tolist() == [True, False, False, False]
+    # the failed member keeps its old networks; its buffer still took the (finite) transitions
+    assert np.isnan(np.asarray(jax.tree.leaves(broken.critic_params)[0][0])).all()
+    np.testing.assert_array_equal(np.asarray(broken.buffer.size), np.asarray(clean.buffer.size))
     for i in (1, 2, 3):
         leaves_close(runner.member_state(broken, i), runner.member_state(clean, i), atol=0)
 

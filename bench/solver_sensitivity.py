@@ -1,0 +1,80 @@
+"""How much of the grid's outcome depends on the solver setting? C MuJoCo (float64) against
+itself at two settings, every closing grid action from one post-swipe state.
+
+    python bench/solver_sensitivity.py --json [--scenario book --paper printer --tilt 0]
+        [--settings 100,50 8,8]
+
+Prints `agreement` (same none / one / several at both settings), and for the disagreeing
+actions how many have the top or second sheet's drag within 2 mm of the separation threshold
+(`near_threshold`) and how many changed a drag by more than 2 mm (`jumped`: the outcome flips
+because the motion itself differs, not because a value sits on the threshold). This bounds the
+MJX-against-C agreement that any MJX setting can reach on the model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenario", default="book")
+    ap.add_argument("--paper", default="printer")
+    ap.add_argument("--tilt", type=float, default=0.0)
+    ap.add_argument("--settings", nargs=2, default=["100,50", "8,8"],
+                    help="two 'iterations,line-search' settings")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        settings = [tuple(int(v) for v in s.split(",")) for s in args.settings]
+        if any(len(s) != 2 or min(s) < 1 for s in settings):
+            raise ValueError
+    except ValueError:
+        ap.error("--settings takes two 'iterations,line-search' pairs of positive integers")
+
+    import action_landscape as landscape
+    from flipbot_jax.cmujoco import CSimulator
+    from flipbot_jax.papers import load_paper
+    from flipbot_jax.scene import nominal_scene
+
+    opts = landscape.parse_args(["--closed-only"])
+    sim_cfg = landscape.make_sim_config(opts)
+    grid, values = landscape.grid_actions(opts)
+    scene = nominal_scene(args.scenario, load_paper(args.paper), args.tilt)
+    actions = grid.physical(values)
+    runs = []
+    for iterations, ls in settings:
+        c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls)
+        t0 = time.time()
+        models, states, _, ends, _ = c.swipe([scene], np.random.default_rng(0))
+        n = len(actions)
+        out = c.attempt(models * n, [scene] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
+                        actions)
+        runs.append(dict(moved=np.asarray(out.sheets_moved).clip(0, 2),
+                         drag=np.asarray(out.final_drag_m)[:, :2], wall_s=time.time() - t0))
+    a, b = runs
+    differ = a["moved"] != b["moved"]
+    threshold = sim_cfg.motion.drag_threshold_m
+    near = (np.abs(np.stack([a["drag"], b["drag"]]) - threshold) < 0.002).any(axis=(0, 2))
+    jumped = (np.abs(a["drag"] - b["drag"]) > 0.002).any(axis=1)
+    result = dict(scenario=args.scenario, paper=args.paper, tilt=args.tilt,
+                  settings=[list(s) for s in settings], n_actions=int(len(values)),
+                  agreement=float(1 - differ.mean()), disagreeing=int(differ.sum()),
+                  near_threshold=int((differ & near).sum()),
+                  jumped=int((differ & jumped).sum()),
+                  jumped_not_near=int((differ & jumped & ~near).sum()),
+                  wall_s=[round(r["wall_s"], 1) for r in runs])
+    print(json.dumps(result) if args.json else json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -45,6 +45,10 @@ def main(argv=None) -> int:
                     help="attempts on the lone sheet per scene, shared over the --batch copies")
     ap.add_argument("--batch", type=int, default=4, help="stacks evaluated in parallel per scene")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--solver-iterations", type=int, default=None,
+                    help="Newton iterations of the physics (default: the model's, 8)")
+    ap.add_argument("--ls-iterations", type=int, default=None,
+                    help="line-search iterations of the physics (default: the model's, 8)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -58,6 +62,10 @@ def main(argv=None) -> int:
                              "--policy or --fixed-action, or drop --no-flexflip")
         if args.batch < 1 or args.single_attempts < 1:
             raise ValueError("--batch and --single-attempts must be >= 1")
+        for flag, v in (("--solver-iterations", args.solver_iterations),
+                        ("--ls-iterations", args.ls_iterations)):
+            if v is not None and v < 1:
+                raise ValueError(f"{flag} must be >= 1")
         scenarios = args.scenario or ["book", "box", "single"]
         for s in scenarios:
             scenario_index(s)
@@ -88,6 +96,14 @@ def main(argv=None) -> int:
     from flipbot_jax.sim import SimConfig
 
     physics = args.physics or ["c"]
+    sim_cfg = SimConfig()
+    solver = {k: v for k, v in (("solver_iterations", args.solver_iterations),
+                                ("ls_iterations", args.ls_iterations)) if v is not None}
+    if solver:   # the same setting for C MuJoCo and MJX
+        import dataclasses
+
+        sim_cfg = dataclasses.replace(sim_cfg, geometry=dataclasses.replace(sim_cfg.geometry,
+                                                                            **solver))
     jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
             for ph in physics]
     rows: list = [None] * len(jobs)
@@ -116,12 +132,12 @@ def main(argv=None) -> int:
 
         run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
                            for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
-                          on_done=finished)
+                          sim_cfg=sim_cfg, on_done=finished)
     csim = None
     for i, ((name, make_policy), scenario, paper, tilt, ph) in enumerate(jobs):
         if ph != "c":
             continue
-        csim = csim or CSimulator(SimConfig())
+        csim = csim or CSimulator(sim_cfg)
         res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt, args.seed,
                            args.single_attempts, args.batch)
         record(i, res.row() | {"physics": "c"})

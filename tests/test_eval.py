@@ -59,6 +59,7 @@ def test_same_seed_same_table_and_outputs(capsys, tmp_path):
     (["--no-flexflip"], "nothing to evaluate"),
     (["--fixed-action", "1,2"], "fixed-action"),
     (["--batch", "0"], "batch"),
+    (["--ls-iterations", "0"], "ls-iterations"),
 ])
 def test_bad_arguments_name_the_problem(capsys, tmp_path, args, message):
     assert eval_cli.main(args + ["--out", str(tmp_path)]) == 2

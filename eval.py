@@ -96,14 +96,7 @@ def main(argv=None) -> int:
     from flipbot_jax.sim import SimConfig
 
     physics = args.physics or ["c"]
-    sim_cfg = SimConfig()
-    solver = {k: v for k, v in (("solver_iterations", args.solver_iterations),
-                                ("ls_iterations", args.ls_iterations)) if v is not None}
-    if solver:   # the same setting for C MuJoCo and MJX
-        import dataclasses
-
-        sim_cfg = dataclasses.replace(sim_cfg, geometry=dataclasses.replace(sim_cfg.geometry,
-                                                                            **solver))
+    sim_cfg = SimConfig().with_solver(args.solver_iterations, args.ls_iterations)
     jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
             for ph in physics]
     rows: list = [None] * len(jobs)

@@ -54,17 +54,10 @@ def make_sim_config(args):
     from flipbot_jax.scene import PhysicsConfig
     from flipbot_jax.sim import SimConfig
 
-    g = mjcf.StackGeometry(**json.loads(args.geometry))
-    kw = {}
-    if args.iterations is not None:
-        kw["solver_iterations"] = args.iterations
-    if args.ls_iterations is not None:
-        kw["ls_iterations"] = args.ls_iterations
-    import dataclasses
-
-    return SimConfig(geometry=dataclasses.replace(g, **kw),
+    return SimConfig(geometry=mjcf.StackGeometry(**json.loads(args.geometry)),
                      physics=PhysicsConfig(**json.loads(args.physics_config)),
-                     motion=schedule.MotionConfig(**json.loads(args.motion)))
+                     motion=schedule.MotionConfig(**json.loads(args.motion))
+                     ).with_solver(args.iterations, args.ls_iterations)
 
 
 def grid_actions(args):
@@ -129,6 +122,7 @@ def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations):
     out = c.attempt(models * n, [scene] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
                     actions_si)
     return dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),
+                final_drag_m=np.asarray(out.final_drag_m),
                 ft=obs["ft"][0].tolist(), wall_s=time.time() - t0,
                 diverged=int(np.asarray(out.diverged).sum()))
 

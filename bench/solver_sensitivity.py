@@ -17,7 +17,6 @@ import argparse
 import json
 import os
 import sys
-import time
 
 import numpy as np
 
@@ -42,7 +41,6 @@ def main(argv=None):
         ap.error("--settings takes two 'iterations,line-search' pairs of positive integers")
 
     import action_landscape as landscape
-    from flipbot_jax.cmujoco import CSimulator
     from flipbot_jax.papers import load_paper
     from flipbot_jax.scene import nominal_scene
 
@@ -53,14 +51,9 @@ def main(argv=None):
     actions = grid.physical(values)
     runs = []
     for iterations, ls in settings:
-        c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls)
-        t0 = time.time()
-        models, states, _, ends, _ = c.swipe([scene], np.random.default_rng(0))
-        n = len(actions)
-        out = c.attempt(models * n, [scene] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
-                        actions)
-        runs.append(dict(moved=np.asarray(out.sheets_moved).clip(0, 2),
-                         drag=np.asarray(out.final_drag_m)[:, :2], wall_s=time.time() - t0))
+        r = landscape.landscape_c(sim_cfg, scene, actions, iterations, ls)
+        runs.append(dict(moved=r["moved"].clip(0, 2), drag=r["final_drag_m"][:, :2],
+                         wall_s=r["wall_s"]))
     a, b = runs
     differ = a["moved"] != b["moved"]
     threshold = sim_cfg.motion.drag_threshold_m

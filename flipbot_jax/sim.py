@@ -28,6 +28,16 @@ class SimConfig:
     camera: depth_lib.DepthCamera = depth_lib.DepthCamera()
     robot_overhead_s: float = 10.8   # perception, approach and flip motion of the real robot
 
+    def with_solver(self, iterations: int | None = None,
+                    ls_iterations: int | None = None) -> "SimConfig":
+        """The same simulator with another Newton / line-search iteration count (None keeps
+        the model's); the setting is written into the MJCF, so C MuJoCo and MJX share it."""
+        solver = {k: v for k, v in (("solver_iterations", iterations),
+                                    ("ls_iterations", ls_iterations)) if v is not None}
+        if not solver:
+            return self
+        return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
+
 
 class Simulator:
     """Holds the compiled-in structure; every method is a pure function of its arguments."""

@@ -131,11 +131,7 @@ def with_overrides(cfg: TrainConfig, overrides: dict) -> TrainConfig:
 
 
 def sim_config(cfg: TrainConfig) -> SimConfig:
-    sim = SimConfig()
-    if cfg.solver_iterations is not None:
-        g = dataclasses.replace(sim.geometry, solver_iterations=cfg.solver_iterations)
-        sim = dataclasses.replace(sim, geometry=g)
-    return sim
+    return SimConfig().with_solver(cfg.solver_iterations)
 
 
 # --- the training units ---------------------------------------------------------------------

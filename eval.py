@@ -46,9 +46,9 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", type=int, default=4, help="stacks evaluated in parallel per scene")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--solver-iterations", type=int, default=None,
-                    help="Newton iterations of the physics (default: the model's, 8)")
+                    help="Newton iterations of the physics (default: the model's, 16)")
     ap.add_argument("--ls-iterations", type=int, default=None,
-                    help="line-search iterations of the physics (default: the model's, 8)")
+                    help="line-search iterations of the physics (default: the model's, 10)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 

@@ -43,7 +43,8 @@ class SceneResult:
         den = 1 + z**2 / n
         centre = (p + z**2 / (2 * n)) / den
         half = z * math.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / den
-        return max(0.0, centre - half), min(1.0, centre + half)
+        # the bounds hold p exactly (at p = 1, centre + half rounds to just below 1)
+        return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
 
     @property
     def pph(self) -> float:

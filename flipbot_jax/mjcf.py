@@ -46,8 +46,8 @@ class StackGeometry:
     contact_timeconst_s: float = 0.002
     solimp: str = "0.95 0.99 0.0005 0.5 2"
     timestep_s: float = 0.001
-    solver_iterations: int = 8
-    ls_iterations: int = 8
+    solver_iterations: int = 16  # Newton: converges on this model; 8 does not (BENCHMARKS.md)
+    ls_iterations: int = 10
     neighbour_links: int = 1     # pairs between link i of a sheet and links i-n..i+n below it
     pad_links: int = 3           # outer links of each sheet the pad can touch
 

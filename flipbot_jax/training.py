@@ -48,7 +48,7 @@ class TrainConfig:
     checkpoint_every: int = 25
     keep_checkpoints: int = 3
     eval_attempts: int = 64
-    solver_iterations: int | None = None   # override the MJCF's (C backend: 8 by default too)
+    solver_iterations: int | None = None   # override the MJCF's Newton iterations (16)
     max_minutes: float | None = None   # stop (and checkpoint) when the wall-clock budget is spent
     sac: SACConfig = SACConfig()
     scenes: SceneDistribution = SceneDistribution(

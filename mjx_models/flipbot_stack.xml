@@ -1,6 +1,6 @@
 <mujoco model="flipbot_stack">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" iterations="8" ls_iterations="8" solver="Newton" cone="pyramidal" integrator="implicitfast" gravity="0 0 -9.81">
+  <option timestep="0.001" iterations="16" ls_iterations="10" solver="Newton" cone="pyramidal" integrator="implicitfast" gravity="0 0 -9.81">
     <flag warmstart="enable"/>
   </option>
   <asset>

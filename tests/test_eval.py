@@ -140,3 +140,15 @@ def test_mjx_table_lanes_finish_each_protocol_on_its_own():
     assert book.robot_s == pytest.approx(10.0 * book.attempts)
     assert sorted(done) == [0, 1, 2] and done[0] == 1               # the short protocol first
     assert set(calls) == {4}                                        # both 'good' jobs, one call
+
+
+@pytest.mark.parametrize("attempts", [1, 7, 50, 100, 200, 480])
+def test_wilson_interval_holds_the_rate_at_both_ends(attempts):
+    from flipbot_jax.evaluation import SceneResult
+
+    for successes in (0, attempts // 3, attempts):
+        r = SceneResult("single", "printer", 0.0, "flipbot", attempts, successes, 1.0, 0.0)
+        lo, hi = r.wilson()
+        assert 0.0 <= lo <= r.sr <= hi <= 1.0
+        if successes == attempts:
+            assert hi == 1.0 and lo < 1.0

@@ -97,3 +97,25 @@ def test_unstable_c_simulation_counts_as_diverged():
     """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""
     t = np.array([[[0.1], [0.2], [0.3]], [[0.1], [0.0], [0.001]]])
     assert cmujoco.CSimulator._was_reset(t).tolist() == [False, True]
+
+
+def coarse_outcomes(sim, p):
+    from flipbot_jax.actions import ActionGrid
+
+    grid = ActionGrid(x_steps=3, theta_steps=2)
+    acts = grid.physical(grid.all_values(closed_only=True))
+    models, states, _, ends, _ = sim.swipe([p], np.random.default_rng(0))
+    n = len(acts)
+    out = sim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
+    return np.clip(out.sheets_moved, 0, 2)
+
+
+@pytest.mark.parametrize("paper", ["printer", "coated"])
+def test_the_default_solver_setting_is_converged(csim, paper):
+    """At the model's own Newton / line-search iterations, C MuJoCo gives the outcomes of
+    100 / 50 on every coarse closing action (8 / 8, unconverged, agrees on 0.94 of them on
+    printer and 0.67 on coated)."""
+    p = scene.nominal_scene("book", papers.load_paper(paper), 0.0)
+    default = cmujoco.CSimulator(SimConfig())
+    assert default.mj_model.opt.iterations < csim.mj_model.opt.iterations
+    np.testing.assert_array_equal(coarse_outcomes(default, p), coarse_outcomes(csim, p))

@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
-#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep
-#   throughput throughput_16 landscape landscape_16 (_16: Newton 16 / line search 10)
+#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput landscape
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads).
 out=${1:?output folder}; shift
@@ -28,11 +27,7 @@ for job in "$@"; do case $job in
          [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
-  throughput) run throughput 200 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
-  landscape) run landscape 140 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
-  landscape_16) run landscape_16 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
-           --iterations 16 --ls-iterations 10 --json ;;   # the converged solver setting
-  throughput_16) run throughput_16 220 bench/env_throughput.py --json --batch 4096 --iters 2 \
-           --iterations 16 --ls-iterations 10 ;;
+  throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
+  landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
   *) echo "unknown job $job" >> "$log" ;;
 esac; done

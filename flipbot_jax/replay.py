@@ -10,8 +10,9 @@ from flax import struct
 
 
 def transition_bytes(depth_shape: tuple[int, int]) -> int:
-    """Bytes one stored transition takes (float16 depth, float32 F/T, action, reward)."""
-    return 2 * depth_shape[0] * depth_shape[1] + 4 * (6 + 4 + 1)
+    """Bytes one stored transition takes, from the buffer's own layout (`ReplayBuffer.create`)."""
+    one = jax.eval_shape(lambda: ReplayBuffer.create(1, depth_shape))
+    return sum(x.size * x.dtype.itemsize for x in jax.tree.leaves(one.data))
 
 
 def device_bytes_limit() -> int | None:

@@ -79,8 +79,7 @@ def bar_chart(rows: list[dict], path: Path) -> None:
             lo = np.array([float(r["sr_low"]) if r else np.nan for r in got])
             hi = np.array([float(r["sr_high"]) if r else np.nan for r in got])
             ax.bar(x + (j - (len(methods) - 1) / 2) * width, 100 * sr, width,
-                   yerr=100 * np.clip(np.vstack([sr - lo, hi - sr]), 0, None), capsize=2,
-                   color=f"C{j}",
+                   yerr=100 * np.vstack([sr - lo, hi - sr]), capsize=2, color=f"C{j}",
                    label=METHOD_LABEL.get(m, m))
         ax.set_xticks(x, [f"{p} {t:g}°" for p, t in groups], fontsize=8)
         ax.set_ylabel(f"{s}: SR (%)")

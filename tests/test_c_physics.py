@@ -34,20 +34,24 @@ def test_printer_band(csim):
     assert (moved[2:] == 1).all()
 
 
-def test_multi_sheet_failures_grow_with_tilt(csim):
-    """Over a coarse grid of closing actions, printer paper takes several sheets more often at 60."""
+def coarse_outcomes(sim, p):
+    """(n,) sheets taken (0, 1, 2 = several) by every closing action of the coarse grid."""
     from flipbot_jax.actions import ActionGrid
 
     grid = ActionGrid(x_steps=3, theta_steps=2)
     acts = grid.physical(grid.all_values(closed_only=True))
+    models, states, _, ends, _ = sim.swipe([p], np.random.default_rng(0))
+    n = len(acts)
+    out = sim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
+    return np.clip(out.sheets_moved, 0, 2)
+
+
+def test_multi_sheet_failures_grow_with_tilt(csim):
+    """Over a coarse grid of closing actions, printer paper takes several sheets more often at 60."""
     several = {}
     for tilt in (0.0, 60.0):
         p = scene.nominal_scene("book", papers.PRINTER, tilt)
-        models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
-        n = len(acts)
-        out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
-                           acts)
-        several[tilt] = int((out.sheets_moved >= 2).sum())
+        several[tilt] = int((coarse_outcomes(csim, p) >= 2).sum())
     assert several[60.0] > several[0.0], several
 
 
@@ -97,17 +101,6 @@ def test_unstable_c_simulation_counts_as_diverged():
     """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""
     t = np.array([[[0.1], [0.2], [0.3]], [[0.1], [0.0], [0.001]]])
     assert cmujoco.CSimulator._was_reset(t).tolist() == [False, True]
-
-
-def coarse_outcomes(sim, p):
-    from flipbot_jax.actions import ActionGrid
-
-    grid = ActionGrid(x_steps=3, theta_steps=2)
-    acts = grid.physical(grid.all_values(closed_only=True))
-    models, states, _, ends, _ = sim.swipe([p], np.random.default_rng(0))
-    n = len(acts)
-    out = sim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
-    return np.clip(out.sheets_moved, 0, 2)
 
 
 @pytest.mark.parametrize("paper", ["printer", "coated"])

@@ -13,9 +13,13 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
+from flipbot_jax import cpu_linalg
 from flipbot_jax import depth as depth_lib
 from flipbot_jax import mjcf, outcome, schedule
 from flipbot_jax.scene import PhysicsConfig, SceneMapper, SceneParams
+
+# batched Cholesky on the CPU, without jaxlib 0.10's thread-pool deadlock (cpu_linalg.py)
+cpu_linalg.install()
 
 
 @dataclasses.dataclass(frozen=True)

@@ -62,13 +62,34 @@ def test_open_gripper_takes_nothing(csim):
     assert out.sheets_moved[0] == 0
 
 
-def test_ft_differs_between_papers(csim):
+def test_ft_responds_to_the_paper(csim):
+    """The paper's parameters reach the F/T reading at all (a weak check: see the next test)."""
     fts = {}
     for paper in ("printer", "coated", "plastic"):
         _, obs = sweep_z(csim, paper, 0.0, 0.0, [3])
         fts[paper] = obs["ft"][0]
     for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
         assert np.abs(fts[a] - fts[b]).max() > 5e-3, (a, b, fts)
+
+
+@pytest.mark.xfail(strict=True, reason="known limitation (README): at these slip speeds the "
+                   "finger's soft friction does not follow the paper, so the papers' F/T overlap")
+def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
+    """The issue's 'F/T differs systematically between paper types': over pages and tilts,
+    some channel's range for one paper does not overlap another's. Strict: it must start
+    failing as 'unexpectedly passed' once the physics shows it, so that this mark is removed."""
+    ranges = {}
+    for paper in ("printer", "coated", "plastic"):
+        scenes = [scene.nominal_scene("book", papers.load_paper(paper), tilt, page=page)
+                  for tilt in (0.0, 60.0) for page in (0, 40)]
+        _, _, obs, _, div = csim.swipe(scenes, np.random.default_rng(0))
+        assert not div.any()
+        ft = np.asarray(obs["ft"])
+        ranges[paper] = (ft.min(axis=0), ft.max(axis=0))
+    for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
+        (lo_a, hi_a), (lo_b, hi_b) = ranges[a], ranges[b]
+        disjoint = (hi_a < lo_b) | (hi_b < lo_a)
+        assert disjoint[[0, 2, 4]].any(), (a, b, ranges[a], ranges[b])
 
 
 def test_all_scenarios_run_and_depth_sees_the_stack(csim):

@@ -66,7 +66,8 @@ def attempt_limit(scenario: str, single_attempts: int, batch: int) -> int:
 
 def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Paper,
                  tilt: float, seed: int, single_attempts: int = 100, batch: int = 1,
-                 ft_noise: float = 0.002, depth_noise: float = 3e-4) -> SceneResult:
+                 ft_noise: float = 0.002, depth_noise: float = 3e-4,
+                 pad_offset_std: float = 3e-4) -> SceneResult:
     """Run one scene's protocol with `batch` stacks in parallel (each book or box runs the
     whole protocol; the single scene's attempts are shared over the copies)."""
     rng = np.random.default_rng(seed)
@@ -79,10 +80,10 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
     limit = attempt_limit(scenario, single_attempts, batch)
     while not done.all():
         live = np.nonzero(~done)[0]
-        # nominal paper, sensor noise and a gripper calibration error per attempt
+        # nominal paper, sensor noise and a gripper / surface-height error per attempt
         scenes = [nominal_scene(scenario, paper, tilt, page=int(pages[i]), ft_noise_std=ft_noise,
                                 depth_noise_std_m=depth_noise).replace(
-                                    pad_offset_m=3e-4 * rng.standard_normal(2))
+                                    pad_offset_m=pad_offset_std * rng.standard_normal(2))
                   for i in live]
         models, states, obs, ends, div = csim.swipe(scenes, rng)
         t = time.perf_counter()
@@ -105,7 +106,7 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
 
 def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 4, sim_cfg=None,
                       on_done=None, ft_noise: float = 0.002, depth_noise: float = 3e-4,
-                      physics=None) -> list[SceneResult]:
+                      physics=None, pad_offset_std: float = 3e-4) -> list[SceneResult]:
     """Many scenes' protocols at once on MJX: every (method, scene, stack) is one lane of one
     batch, since scene parameters are traced. `jobs` = [(method, policy, scenario, paper,
     tilt)]; each job runs `batch` stacks. Lanes whose protocol has finished keep stepping (the
@@ -121,12 +122,12 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
     if n_jobs == 0:
         return []
     n = n_jobs * batch
-    reset_to, step, grid = physics or _mjx_physics(sim_cfg, n)
+    reset_to, step, grid = physics or _mjx_physics(sim_cfg, n, pad_offset_std)
     rng = np.random.default_rng(seed)
     lane_job = np.repeat(np.arange(n_jobs), batch)
     scenes = [nominal_scene(jobs[j][2], jobs[j][3], jobs[j][4], ft_noise_std=ft_noise,
                             depth_noise_std_m=depth_noise).replace(
-                                pad_offset_m=3e-4 * rng.standard_normal(2))
+                                pad_offset_m=pad_offset_std * rng.standard_normal(2))
               for j in lane_job]
     state = reset_to(jax.tree.map(jnp.asarray, stack_scenes(scenes)), jax.random.PRNGKey(seed))
     limit = np.array([attempt_limit(jobs[j][2], single_attempts, batch) for j in lane_job])
@@ -168,18 +169,20 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
     return results
 
 
-def _mjx_physics(sim_cfg, n: int, _cache: dict = {}):
+def _mjx_physics(sim_cfg, n: int, pad_offset_std: float = 3e-4, _cache: dict = {}):
     """Compiled batch reset / step of the MJX env for n lanes (scenes are traced: one compiled
-    pair per lane count serves every scene)."""
+    pair per lane count serves every scene). Each attempt after the first draws its gripper
+    offset from `pad_offset_std`, as the C protocol does."""
     import jax
 
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
 
     sim_cfg = sim_cfg or SimConfig()
-    if (sim_cfg, n) not in _cache:
+    key = (sim_cfg, n, pad_offset_std)
+    if key not in _cache:
         # finished stacks are replaced from this distribution, but those lanes no longer count
         env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=SceneDistribution(
-            tilt_jitter_deg=0.0, property_noise=0.0)))
-        _cache[sim_cfg, n] = (jax.jit(env.batch_reset_to), jax.jit(env.batch_step), env.cfg.grid)
-    return _cache[sim_cfg, n]
+            tilt_jitter_deg=0.0, property_noise=0.0, pad_offset_std_m=pad_offset_std)))
+        _cache[key] = (jax.jit(env.batch_reset_to), jax.jit(env.batch_step), env.cfg.grid)
+    return _cache[key]

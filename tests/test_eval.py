@@ -60,6 +60,8 @@ def test_same_seed_same_table_and_outputs(capsys, tmp_path):
     (["--fixed-action", "1,2"], "fixed-action"),
     (["--batch", "0"], "batch"),
     (["--ls-iterations", "0"], "ls-iterations"),
+    (["--pad-offset-mm", "nan"], "pad-offset-mm"),
+    (["--pad-offset-mm", "-1"], "pad-offset-mm"),
 ])
 def test_bad_arguments_name_the_problem(capsys, tmp_path, args, message):
     assert eval_cli.main(args + ["--out", str(tmp_path)]) == 2

@@ -17,7 +17,7 @@ run() {   # name, time limit (s), command...
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
 for job in "$@"; do case $job in
-  train) run train_gpu 260 bench/train_speed.py --json --preset gpu --set iterations=12 --no-eval \
+  train) run train_gpu 280 bench/train_speed.py --json --preset gpu --set iterations=10 --no-eval \
            --out /tmp/train_gpu   # cold start to 90%, the iteration compiled beside the reset
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
   train_sequential) run train_sequential 220 bench/train_speed.py --json --preset gpu \
@@ -26,7 +26,7 @@ for job in "$@"; do case $job in
            --physics mjx --batch 2 --seed 0 --out "$out/table" --json
          [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
-           --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
+           --set gradient_steps=64 --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
   throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
   landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
   *) echo "unknown job $job" >> "$log" ;;

@@ -103,8 +103,9 @@ PRESETS = {
     # the README's main job: C MuJoCo physics on every CPU core, learner in JAX
     "cpu": TrainConfig(backend="c", num_envs=16, iterations=300, gradient_steps=16,
                        learning_starts=64, max_minutes=13.0),
-    # the full run on one accelerator: MJX physics and learner in one compiled iteration
-    "gpu": TrainConfig(backend="mjx", num_envs=1024, iterations=60, gradient_steps=64,
+    # the full run on one accelerator: MJX physics and learner in one compiled iteration;
+    # 256 gradient steps cost little beside 1,024 attempts and reach 90% in 4 iterations
+    "gpu": TrainConfig(backend="mjx", num_envs=1024, iterations=60, gradient_steps=256,
                        learning_starts=1024, buffer_size=100_000,
                        sac=SACConfig(batch_size=256)),
     # tests: a handful of attempts

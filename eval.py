@@ -49,9 +49,9 @@ def main(argv=None) -> int:
                     help="Newton iterations of the physics (default: the model's, 16)")
     ap.add_argument("--ls-iterations", type=int, default=None,
                     help="line-search iterations of the physics (default: the model's, 10)")
-    ap.add_argument("--pad-offset-mm", type=float, default=0.3,
+    ap.add_argument("--pad-offset-mm", type=float, default=None,
                     help="gripper calibration / surface-height error per attempt, x and z "
-                         "(1 sigma, mm; default 0.3)")
+                         "(1 sigma, mm; default: training's, 0.3)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -69,8 +69,11 @@ def main(argv=None) -> int:
                         ("--ls-iterations", args.ls_iterations)):
             if v is not None and v < 1:
                 raise ValueError(f"{flag} must be >= 1")
-        if not 0.0 <= args.pad_offset_mm <= 5.0:   # (false for nan too)
-            raise ValueError(f"--pad-offset-mm must be in [0, 5], got {args.pad_offset_mm}")
+        offset = {}   # the protocols' default unless given
+        if args.pad_offset_mm is not None:
+            if not 0.0 <= args.pad_offset_mm <= 5.0:   # (false for nan too)
+                raise ValueError(f"--pad-offset-mm must be in [0, 5], got {args.pad_offset_mm}")
+            offset["pad_offset_std"] = args.pad_offset_mm * 1e-3
         scenarios = args.scenario or ["book", "box", "single"]
         for s in scenarios:
             scenario_index(s)
@@ -130,16 +133,14 @@ def main(argv=None) -> int:
 
         run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
                            for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
-                          sim_cfg=sim_cfg, on_done=finished,
-                          pad_offset_std=args.pad_offset_mm * 1e-3)
+                          sim_cfg=sim_cfg, on_done=finished, **offset)
     csim = None
     for i, ((name, make_policy), scenario, paper, tilt, ph) in enumerate(jobs):
         if ph != "c":
             continue
         csim = csim or CSimulator(sim_cfg)
         res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt, args.seed,
-                           args.single_attempts, args.batch,
-                           pad_offset_std=args.pad_offset_mm * 1e-3)
+                           args.single_attempts, args.batch, **offset)
         record(i, res.row() | {"physics": "c"})
     bar.close()
     from flipbot_jax.table import write_all

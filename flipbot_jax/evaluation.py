@@ -17,8 +17,12 @@ import time
 import numpy as np
 
 from flipbot_jax.cmujoco import CSimulator
+from flipbot_jax.env import SceneDistribution
 from flipbot_jax.papers import Paper
 from flipbot_jax.scene import DEFAULT_PAGES, nominal_scene
+
+# the protocols' sensor noise and gripper offset per attempt: those training draws by default
+_NOISE = SceneDistribution()
 
 
 @dataclasses.dataclass
@@ -66,8 +70,9 @@ def attempt_limit(scenario: str, single_attempts: int, batch: int) -> int:
 
 def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Paper,
                  tilt: float, seed: int, single_attempts: int = 100, batch: int = 1,
-                 ft_noise: float = 0.002, depth_noise: float = 3e-4,
-                 pad_offset_std: float = 3e-4) -> SceneResult:
+                 ft_noise: float = _NOISE.ft_noise_std,
+                 depth_noise: float = _NOISE.depth_noise_std_m,
+                 pad_offset_std: float = _NOISE.pad_offset_std_m) -> SceneResult:
     """Run one scene's protocol with `batch` stacks in parallel (each book or box runs the
     whole protocol; the single scene's attempts are shared over the copies)."""
     rng = np.random.default_rng(seed)
@@ -105,8 +110,9 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
 
 
 def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 4, sim_cfg=None,
-                      on_done=None, ft_noise: float = 0.002, depth_noise: float = 3e-4,
-                      physics=None, pad_offset_std: float = 3e-4) -> list[SceneResult]:
+                      on_done=None, ft_noise: float = _NOISE.ft_noise_std,
+                      depth_noise: float = _NOISE.depth_noise_std_m, physics=None,
+                      pad_offset_std: float = _NOISE.pad_offset_std_m) -> list[SceneResult]:
     """Many scenes' protocols at once on MJX: every (method, scene, stack) is one lane of one
     batch, since scene parameters are traced. `jobs` = [(method, policy, scenario, paper,
     tilt)]; each job runs `batch` stacks. Lanes whose protocol has finished keep stepping (the
@@ -169,13 +175,14 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
     return results
 
 
-def _mjx_physics(sim_cfg, n: int, pad_offset_std: float = 3e-4, _cache: dict = {}):
+def _mjx_physics(sim_cfg, n: int, pad_offset_std: float = _NOISE.pad_offset_std_m,
+                 _cache: dict = {}):
     """Compiled batch reset / step of the MJX env for n lanes (scenes are traced: one compiled
     pair per lane count serves every scene). Each attempt after the first draws its gripper
     offset from `pad_offset_std`, as the C protocol does."""
     import jax
 
-    from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
+    from flipbot_jax.env import EnvConfig, PaperStackEnv
     from flipbot_jax.sim import SimConfig
 
     sim_cfg = sim_cfg or SimConfig()

@@ -12,6 +12,12 @@ def csim():
     return cmujoco.CSimulator(SimConfig(), solver_iterations=100, ls_iterations=50)
 
 
+@pytest.fixture(scope="module")
+def default_csim():
+    """C MuJoCo at the model's own solver setting."""
+    return cmujoco.CSimulator(SimConfig())
+
+
 def sweep_z(csim, paper, tilt, x_mm, z_mm, scenario="book"):
     p = scene.nominal_scene(scenario, papers.load_paper(paper), tilt)
     models, states, obs, ends, div = csim.swipe([p], np.random.default_rng(0))
@@ -125,11 +131,10 @@ def test_unstable_c_simulation_counts_as_diverged():
 
 
 @pytest.mark.parametrize("paper", ["printer", "coated"])
-def test_the_default_solver_setting_is_converged(csim, paper):
+def test_the_default_solver_setting_is_converged(csim, default_csim, paper):
     """At the model's own Newton / line-search iterations, C MuJoCo gives the outcomes of
     100 / 50 on every coarse closing action (8 / 8, unconverged, agrees on 0.94 of them on
     printer and 0.67 on coated)."""
     p = scene.nominal_scene("book", papers.load_paper(paper), 0.0)
-    default = cmujoco.CSimulator(SimConfig())
-    assert default.mj_model.opt.iterations < csim.mj_model.opt.iterations
-    np.testing.assert_array_equal(coarse_outcomes(default, p), coarse_outcomes(csim, p))
+    assert default_csim.mj_model.opt.iterations < csim.mj_model.opt.iterations
+    np.testing.assert_array_equal(coarse_outcomes(default_csim, p), coarse_outcomes(csim, p))

@@ -13,7 +13,6 @@ from flipbot_jax import cpu_linalg
 # Four independent batched factorisations in one program: on a 2-core CPU, jaxlib 0.10's
 # batched potrf stalls here (both pool threads wait for pieces queued behind them).
 CONCURRENT_CHOLESKY = textwrap.dedent("""
-    import sys
     import jax, jax.numpy as jnp
     from flipbot_jax import cpu_linalg
     assert cpu_linalg.install()

@@ -44,6 +44,12 @@ def main(argv=None) -> int:
     ap.add_argument("--single-attempts", type=int, default=100,
                     help="attempts on the lone sheet per scene, shared over the --batch copies")
     ap.add_argument("--batch", type=int, default=4, help="stacks evaluated in parallel per scene")
+    ap.add_argument("--segments", type=int, default=1,
+                    help="flip each book or box as this many contiguous page ranges side by "
+                         "side (the simulated stack is rebuilt from its page index at every "
+                         "attempt, so this changes the lanes, not the protocol; shortens the "
+                         "longest lane on a GPU); the single scene's attempts are shared over "
+                         "--batch x --segments copies")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--solver-iterations", type=int, default=None,
                     help="Newton iterations of the physics (default: the model's, 16)")
@@ -77,6 +83,14 @@ def main(argv=None) -> int:
         scenarios = args.scenario or ["book", "box", "single"]
         for s in scenarios:
             scenario_index(s)
+        from flipbot_jax.evaluation import page_ranges
+        from flipbot_jax.sim import SimConfig
+
+        for s in scenarios:   # names --segments if a stack has fewer pages than ranges
+            try:
+                page_ranges(s, args.segments, SimConfig().geometry.n_sheets)
+            except ValueError as err:
+                raise ValueError(f"--segments: {err}") from None
         papers = [load_paper(p) for p in (args.paper or ["printer", "coated", "plastic"])]
         tilts = [validate_tilt(t) for t in (args.tilt or [0.0, 30.0, 60.0])]
         methods = []   # (name, paper -> batch policy)
@@ -133,14 +147,14 @@ def main(argv=None) -> int:
 
         run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
                            for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
-                          sim_cfg=sim_cfg, on_done=finished, **offset)
+                          sim_cfg=sim_cfg, on_done=finished, segments=args.segments, **offset)
     csim = None
     for i, ((name, make_policy), scenario, paper, tilt, ph) in enumerate(jobs):
         if ph != "c":
             continue
         csim = csim or CSimulator(sim_cfg)
         res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt, args.seed,
-                           args.single_attempts, args.batch, **offset)
+                           args.single_attempts, args.batch, segments=args.segments, **offset)
         record(i, res.row() | {"physics": "c"})
     bar.close()
     from flipbot_jax.table import write_all

@@ -22,8 +22,8 @@ for job in "$@"; do case $job in
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
   train_sequential) run train_sequential 220 bench/train_speed.py --json --preset gpu \
            --set iterations=2 --no-eval --no-compile-ahead ;;   # the same, compiled one by one
-  table) run table 280 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
-           --physics mjx --batch 2 --seed 0 --out "$out/table" --json
+  table) run table 560 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
+           --physics mjx --batch 2 --segments "${SEGMENTS:-6}" --seed 0 --out "$out/table" --json
          [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set gradient_steps=64 --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit

@@ -6,6 +6,14 @@ Protocols (the paper's): book = flip every page from the first to the last, box 
 out until the box is empty, single = a fixed number of attempts on a lone sheet (shared over
 the scene's parallel copies: each is independent). A stack is "empty" when only the dynamic top
 layers are left. Success = strictly one sheet.
+
+Page ranges (`segments` > 1): the simulated stack is rebuilt from its page index at every
+attempt (nothing else carries over from one attempt to the next), so the pages of one book or
+box can be flipped as contiguous ranges side by side, each range by its own lane. A range's
+attempts are those the whole stack would make at those pages; only the boundaries differ (a
+multi-sheet take that crosses into the next range does not skip that range's first pages).
+This shortens the longest lane on a GPU, where a batch step costs about the same for any
+number of lanes.
 """
 
 from __future__ import annotations
@@ -68,21 +76,50 @@ def attempt_limit(scenario: str, single_attempts: int, batch: int) -> int:
     return 4 * DEFAULT_PAGES[scenario]
 
 
+def page_ranges(scenario: str, segments: int, n_dynamic: int) -> list[tuple[int, int, int]]:
+    """(first page, end page, attempt limit) of each of `segments` contiguous ranges that
+    together flip one stack: pages [0, n_pages - n_dynamic), the rest stays dynamic. The
+    whole stack's limit (4 attempts a page of n_pages) is shared in proportion to the pages.
+    A single sheet has one 'range' (its attempts are shared over the copies instead)."""
+    if not isinstance(segments, int) or segments < 1:
+        raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
+    if scenario == "single":
+        return [(0, 1, 0)]
+    n_pages = DEFAULT_PAGES[scenario]
+    usable = n_pages - n_dynamic
+    if segments > usable:
+        raise ValueError(f"segments = {segments} exceeds the {usable} pages a {scenario} "
+                         "flips")
+    cuts = [usable * s // segments for s in range(segments + 1)]
+    whole = attempt_limit(scenario, 0, 1)
+    return [(a, b, -(-whole * (b - a) // usable)) for a, b in zip(cuts, cuts[1:])]
+
+
+def _lanes(scenario: str, batch: int, segments: int, single_attempts: int, n_dynamic: int):
+    """(first page, end page, attempt limit) of each lane of one scene: `batch` copies, each
+    flipped as `segments` ranges; the single scene's attempts are shared over all lanes."""
+    if scenario == "single":
+        copies = batch * segments
+        return [(0, 1, attempt_limit(scenario, single_attempts, copies))] * copies
+    return page_ranges(scenario, segments, n_dynamic) * batch
+
+
 def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Paper,
                  tilt: float, seed: int, single_attempts: int = 100, batch: int = 1,
                  ft_noise: float = _NOISE.ft_noise_std,
                  depth_noise: float = _NOISE.depth_noise_std_m,
-                 pad_offset_std: float = _NOISE.pad_offset_std_m) -> SceneResult:
+                 pad_offset_std: float = _NOISE.pad_offset_std_m,
+                 segments: int = 1) -> SceneResult:
     """Run one scene's protocol with `batch` stacks in parallel (each book or box runs the
-    whole protocol; the single scene's attempts are shared over the copies)."""
+    whole protocol, as `segments` page ranges side by side; the single scene's attempts are
+    shared over the copies)."""
     rng = np.random.default_rng(seed)
-    n_pages = DEFAULT_PAGES[scenario]
     k = csim.cfg.geometry.n_sheets
-    pages = np.zeros(batch, dtype=int)
-    attempts = np.zeros(batch, dtype=int)
-    done = np.zeros(batch, dtype=bool)
+    lanes = np.array(_lanes(scenario, batch, segments, single_attempts, k))
+    pages, page_end, limit = lanes[:, 0].copy(), lanes[:, 1], lanes[:, 2]
+    attempts = np.zeros(len(lanes), dtype=int)
+    done = np.zeros(len(lanes), dtype=bool)
     successes, robot_s, infer_s = 0, 0.0, 0.0
-    limit = attempt_limit(scenario, single_attempts, batch)
     while not done.all():
         live = np.nonzero(~done)[0]
         # nominal paper, sensor noise and a gripper / surface-height error per attempt
@@ -103,7 +140,7 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
             attempts[i] += 1
             if scenario != "single":
                 pages[i] += moved[j]
-            if (scenario != "single" and n_pages - pages[i] <= k) or attempts[i] >= limit:
+            if (scenario != "single" and pages[i] >= page_end[i]) or attempts[i] >= limit[i]:
                 done[i] = True
     return SceneResult(scenario, paper.name, tilt, method, int(attempts.sum()), successes,
                        robot_s, infer_s)
@@ -112,13 +149,14 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
 def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 4, sim_cfg=None,
                       on_done=None, ft_noise: float = _NOISE.ft_noise_std,
                       depth_noise: float = _NOISE.depth_noise_std_m, physics=None,
-                      pad_offset_std: float = _NOISE.pad_offset_std_m) -> list[SceneResult]:
-    """Many scenes' protocols at once on MJX: every (method, scene, stack) is one lane of one
-    batch, since scene parameters are traced. `jobs` = [(method, policy, scenario, paper,
-    tilt)]; each job runs `batch` stacks. Lanes whose protocol has finished keep stepping (the
-    batch has a fixed shape) but no longer count. `on_done(index, result)` is called as each
-    job finishes. `physics` = (reset_to, step, grid) replaces MJX's (tests). Returns one
-    SceneResult per job, in order."""
+                      pad_offset_std: float = _NOISE.pad_offset_std_m,
+                      segments: int = 1) -> list[SceneResult]:
+    """Many scenes' protocols at once on MJX: every (method, scene, stack, page range) is one
+    lane of one batch, since scene parameters are traced. `jobs` = [(method, policy, scenario,
+    paper, tilt)]; each job runs `batch` stacks, each as `segments` page ranges. Lanes whose
+    protocol has finished keep stepping (the batch has a fixed shape) but no longer count.
+    `on_done(index, result)` is called as each job finishes. `physics` = (reset_to, step, grid)
+    replaces MJX's (tests). Returns one SceneResult per job, in order."""
     import jax
     import jax.numpy as jnp
 
@@ -127,20 +165,27 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
     n_jobs = len(jobs)
     if n_jobs == 0:
         return []
-    n = n_jobs * batch
+    from flipbot_jax.sim import SimConfig
+
+    n_dynamic = (sim_cfg or SimConfig()).geometry.n_sheets
+    per_job = batch * segments
+    lane_ranges = np.array([r for job in jobs
+                            for r in _lanes(job[2], batch, segments, single_attempts, n_dynamic)])
+    n = n_jobs * per_job
     reset_to, step, grid = physics or _mjx_physics(sim_cfg, n, pad_offset_std)
     rng = np.random.default_rng(seed)
-    lane_job = np.repeat(np.arange(n_jobs), batch)
-    scenes = [nominal_scene(jobs[j][2], jobs[j][3], jobs[j][4], ft_noise_std=ft_noise,
-                            depth_noise_std_m=depth_noise).replace(
+    lane_job = np.repeat(np.arange(n_jobs), per_job)
+    scenes = [nominal_scene(jobs[j][2], jobs[j][3], jobs[j][4], page=int(first),
+                            ft_noise_std=ft_noise, depth_noise_std_m=depth_noise).replace(
                                 pad_offset_m=pad_offset_std * rng.standard_normal(2))
-              for j in lane_job]
+              for j, first in zip(lane_job, lane_ranges[:, 0])]
     state = reset_to(jax.tree.map(jnp.asarray, stack_scenes(scenes)), jax.random.PRNGKey(seed))
-    limit = np.array([attempt_limit(jobs[j][2], single_attempts, batch) for j in lane_job])
+    page_end, limit = lane_ranges[:, 1], lane_ranges[:, 2]
+    counts_pages = np.array([jobs[j][2] != "single" for j in lane_job])
     groups = {}   # one call per distinct policy, over all its lanes
     for j, job in enumerate(jobs):
         groups.setdefault(id(job[1]), (job[1], []))[1].append(j)
-    groups = [(pol, np.concatenate([np.arange(j * batch, (j + 1) * batch) for j in js]))
+    groups = [(pol, np.concatenate([np.arange(j * per_job, (j + 1) * per_job) for j in js]))
               for pol, js in groups.values()]
     live = np.ones(n, bool)
     attempts, successes, robot_s = np.zeros(n, int), np.zeros(n, int), np.zeros(n)
@@ -159,7 +204,9 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
         successes += np.asarray(info.reward).astype(int) * live
         robot_s += np.asarray(info.duration_s) * live
         attempts += live
-        finished = live & (np.asarray(info.stack_done) | (attempts >= limit))
+        page_after = np.asarray(info.page) + np.asarray(info.sheets_moved)
+        range_done = counts_pages & (np.asarray(info.stack_done) | (page_after >= page_end))
+        finished = live & (range_done | (attempts >= limit))
         live &= ~finished
         for j in sorted(set(lane_job[finished])):
             lanes = lane_job == j

@@ -59,6 +59,8 @@ def test_same_seed_same_table_and_outputs(capsys, tmp_path):
     (["--no-flexflip"], "nothing to evaluate"),
     (["--fixed-action", "1,2"], "fixed-action"),
     (["--batch", "0"], "batch"),
+    (["--segments", "0"], "--segments"),
+    (["--segments", "40", "--scenario", "box"], "--segments"),
     (["--ls-iterations", "0"], "ls-iterations"),
     (["--pad-offset-mm", "nan"], "pad-offset-mm"),
     (["--pad-offset-mm", "-1"], "pad-offset-mm"),
@@ -88,6 +90,8 @@ class _Info(NamedTuple):
     reward: np.ndarray
     duration_s: np.ndarray
     stack_done: np.ndarray
+    page: np.ndarray           # of the attempt just made
+    sheets_moved: np.ndarray
 
 
 def _counting_physics():
@@ -107,8 +111,8 @@ def _counting_physics():
         moved = (action[:, 1] > 0).astype(int)
         page = np.where(state.single, state.page, state.page + moved)
         done = ~state.single & (state.n_pages - page <= 3)
-        page = np.where(done, 0, page)
-        return state._replace(page=page), _Info(moved, np.full(len(page), 10.0), done)
+        info = _Info(moved, np.full(len(page), 10.0), done, state.page, moved)
+        return state._replace(page=np.where(done, 0, page)), info
 
     return reset_to, step, ActionGrid()
 
@@ -142,6 +146,43 @@ def test_mjx_table_lanes_finish_each_protocol_on_its_own():
     assert book.robot_s == pytest.approx(10.0 * book.attempts)
     assert sorted(done) == [0, 1, 2] and done[0] == 1               # the short protocol first
     assert set(calls) == {4}                                        # both 'good' jobs, one call
+
+
+def test_page_ranges_split_a_stack_and_its_attempt_limit():
+    from flipbot_jax.evaluation import page_ranges
+
+    assert page_ranges("book", 1, 3) == [(0, 57, 240)]          # the whole book, as before
+    ranges = page_ranges("box", 3, 3)
+    assert [(a, b) for a, b, _ in ranges] == [(0, 12), (12, 24), (24, 37)]
+    assert [lim for *_, lim in ranges] == [52, 52, 57]           # 160 shared by the pages
+    assert page_ranges("single", 5, 3) == [(0, 1, 0)]
+    for bad in (0, 58, 2.5):
+        with pytest.raises(ValueError, match="segments"):
+            page_ranges("book", bad, 3)
+
+
+def test_mjx_page_ranges_flip_every_page_once_and_share_the_single_attempts():
+    """A book flipped as 4 ranges side by side makes the attempts of the whole book (one sheet
+    a time), each range's lane starts at its first page, and the single scene's attempts are
+    shared over batch x segments lanes."""
+    from flipbot_jax.evaluation import run_protocols_mjx
+
+    starts = []
+    reset_to, step, grid = _counting_physics()
+
+    def reset_spy(scenes, key):
+        starts.append(np.asarray(scenes.page).tolist())
+        return reset_to(scenes, key)
+
+    def take_one(depth, ft):
+        return np.tile([0.0, 3.0, 0.0, 1.0], (len(depth), 1))
+
+    jobs = [("good", take_one, "book", PRINTER, 0.0), ("good", take_one, "single", COATED, 0.0)]
+    book, single = run_protocols_mjx(jobs, seed=0, single_attempts=17, batch=2, segments=4,
+                                     physics=(reset_spy, step, grid))
+    assert (book.attempts, book.successes) == (2 * 57, 2 * 57)
+    assert starts == [[0, 14, 28, 42] * 2 + [0] * 8]
+    assert single.attempts == 8 * 3                                 # 17 over 8 lanes
 
 
 @pytest.mark.parametrize("attempts", [1, 7, 50, 100, 200, 480])

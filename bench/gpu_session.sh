@@ -2,7 +2,8 @@
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
 #   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput landscape
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
-# their newest checkpoint folder is all it reads).
+# their newest checkpoint folder is all it reads), each book or box as $SEGMENTS page ranges
+# side by side (default 6).
 out=${1:?output folder}; shift
 export PYTHONUNBUFFERED=1
 log=$out/log.txt

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import types
 from typing import NamedTuple
 
 import numpy as np
@@ -183,6 +184,41 @@ def test_mjx_page_ranges_flip_every_page_once_and_share_the_single_attempts():
     assert (book.attempts, book.successes) == (2 * 57, 2 * 57)
     assert starts == [[0, 14, 28, 42] * 2 + [0] * 8]
     assert single.attempts == 8 * 3                                 # 17 over 8 lanes
+
+
+class _CountingCSimulator:
+    """Stand-in for CSimulator: an action with z > 0 takes one sheet, else none."""
+
+    class cfg:
+        class geometry:
+            n_sheets = 3
+
+    def __init__(self):
+        self.pages_seen = []
+
+    def swipe(self, scenes, rng):
+        self.pages_seen.append([int(sc.page) for sc in scenes])
+        n = len(scenes)
+        obs = {"depth": np.zeros((n, 60, 60)), "ft": np.zeros((n, 6))}
+        return None, None, obs, None, np.zeros(n, bool)
+
+    def attempt(self, models, scenes, states, ends, si):
+        moved = (si[:, 1] > 0).astype(int)
+        return types.SimpleNamespace(sheets_moved=moved, mode=np.where(moved == 1, 0, 1),
+                                     duration_s=np.full(len(moved), 0.5))
+
+
+@pytest.mark.parametrize("policy_z, expect", [(3.0, (2 * 57, 2 * 57)), (-6.0, (2 * 240, 0))])
+def test_c_page_ranges_make_the_whole_books_attempts(policy_z, expect):
+    """The C protocol with 3 page ranges per book: each lane starts at its range, a good policy
+    flips every page once, and a failing one uses the whole book's attempt cap (4 a page)."""
+    from flipbot_jax.evaluation import run_protocol
+
+    csim = _CountingCSimulator()
+    policy = lambda depth, ft: np.tile([0.0, policy_z, 0.0, 1.0], (len(depth), 1))
+    res = run_protocol(csim, policy, "m", "book", PRINTER, 0.0, seed=0, batch=2, segments=3)
+    assert csim.pages_seen[0] == [0, 19, 38] * 2
+    assert (res.attempts, res.successes) == expect
 
 
 @pytest.mark.parametrize("attempts", [1, 7, 50, 100, 200, 480])

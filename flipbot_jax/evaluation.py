@@ -12,8 +12,9 @@ attempt (nothing else carries over from one attempt to the next), so the pages o
 box can be flipped as contiguous ranges side by side, each range by its own lane. A range's
 attempts are those the whole stack would make at those pages; only the boundaries differ (a
 multi-sheet take that crosses into the next range does not skip that range's first pages).
-This shortens the longest lane on a GPU, where a batch step costs about the same for any
-number of lanes.
+This shortens the longest lane on a GPU, where a batch step for 1,000 lanes costs about 1.5x
+one for 160. A model that carried state from one attempt to the next (flipped pages piling up,
+say) would break this equivalence: drop the ranges, or show it again.
 """
 
 from __future__ import annotations

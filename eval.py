@@ -83,12 +83,14 @@ def main(argv=None) -> int:
         scenarios = args.scenario or ["book", "box", "single"]
         for s in scenarios:
             scenario_index(s)
-        from flipbot_jax.evaluation import page_ranges
+        from flipbot_jax.evaluation import protocol_lanes
         from flipbot_jax.sim import SimConfig
 
+        sim_cfg = SimConfig().with_solver(args.solver_iterations, args.ls_iterations)
         for s in scenarios:   # names --segments if a stack has fewer pages than ranges
             try:
-                page_ranges(s, args.segments, SimConfig().geometry.n_sheets)
+                protocol_lanes(s, args.batch, args.segments, args.single_attempts,
+                               sim_cfg.geometry.n_sheets)
             except ValueError as err:
                 raise ValueError(f"--segments: {err}") from None
         papers = [load_paper(p) for p in (args.paper or ["printer", "coated", "plastic"])]
@@ -115,10 +117,8 @@ def main(argv=None) -> int:
 
     from flipbot_jax.cmujoco import CSimulator
     from flipbot_jax.evaluation import run_protocol
-    from flipbot_jax.sim import SimConfig
 
     physics = args.physics or ["c"]
-    sim_cfg = SimConfig().with_solver(args.solver_iterations, args.ls_iterations)
     jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
             for ph in physics]
     rows: list = [None] * len(jobs)

@@ -69,39 +69,38 @@ class SceneResult:
                     sr=self.sr, sr_low=lo, sr_high=hi, pph=self.pph, attempts=self.attempts)
 
 
-def attempt_limit(scenario: str, single_attempts: int, batch: int) -> int:
-    """Attempts one stack may make: its share of the single scene's attempts (the copies
-    together make at least `single_attempts`), else 4 per page (a failing policy must end)."""
-    if scenario == "single":
-        return -(-single_attempts // batch)
-    return 4 * DEFAULT_PAGES[scenario]
+def _check_segments(segments) -> None:
+    if not isinstance(segments, int) or segments < 1:
+        raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
 
 
 def page_ranges(scenario: str, segments: int, n_dynamic: int) -> list[tuple[int, int, int]]:
     """(first page, end page, attempt limit) of each of `segments` contiguous ranges that
-    together flip one stack: pages [0, n_pages - n_dynamic), the rest stays dynamic. The
-    whole stack's limit (4 attempts a page of n_pages) is shared in proportion to the pages.
-    A single sheet has one 'range' (its attempts are shared over the copies instead)."""
-    if not isinstance(segments, int) or segments < 1:
-        raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
+    together flip one book or box: pages [0, n_pages - n_dynamic), the rest stays dynamic. The
+    whole stack may make 4 attempts a page of n_pages (a failing policy must end); that limit is
+    shared in proportion to the pages."""
+    _check_segments(segments)
     if scenario == "single":
-        return [(0, 1, 0)]
+        raise ValueError("a single sheet has no pages to split into ranges")
     n_pages = DEFAULT_PAGES[scenario]
     usable = n_pages - n_dynamic
     if segments > usable:
         raise ValueError(f"segments = {segments} exceeds the {usable} pages a {scenario} "
                          "flips")
     cuts = [usable * s // segments for s in range(segments + 1)]
-    whole = attempt_limit(scenario, 0, 1)
+    whole = 4 * n_pages
     return [(a, b, -(-whole * (b - a) // usable)) for a, b in zip(cuts, cuts[1:])]
 
 
-def _lanes(scenario: str, batch: int, segments: int, single_attempts: int, n_dynamic: int):
+def protocol_lanes(scenario: str, batch: int, segments: int, single_attempts: int,
+                   n_dynamic: int) -> list[tuple[int, int, int]]:
     """(first page, end page, attempt limit) of each lane of one scene: `batch` copies, each
-    flipped as `segments` ranges; the single scene's attempts are shared over all lanes."""
+    book or box flipped as `segments` ranges; the single scene's attempts are shared over all
+    batch x segments lanes (together at least `single_attempts`)."""
     if scenario == "single":
+        _check_segments(segments)
         copies = batch * segments
-        return [(0, 1, attempt_limit(scenario, single_attempts, copies))] * copies
+        return [(0, 1, -(-single_attempts // copies))] * copies
     return page_ranges(scenario, segments, n_dynamic) * batch
 
 
@@ -116,7 +115,7 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
     shared over the copies)."""
     rng = np.random.default_rng(seed)
     k = csim.cfg.geometry.n_sheets
-    lanes = np.array(_lanes(scenario, batch, segments, single_attempts, k))
+    lanes = np.array(protocol_lanes(scenario, batch, segments, single_attempts, k))
     pages, page_end, limit = lanes[:, 0].copy(), lanes[:, 1], lanes[:, 2]
     attempts = np.zeros(len(lanes), dtype=int)
     done = np.zeros(len(lanes), dtype=bool)
@@ -171,7 +170,8 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
     n_dynamic = (sim_cfg or SimConfig()).geometry.n_sheets
     per_job = batch * segments
     lane_ranges = np.array([r for job in jobs
-                            for r in _lanes(job[2], batch, segments, single_attempts, n_dynamic)])
+                            for r in protocol_lanes(job[2], batch, segments, single_attempts,
+                                                     n_dynamic)])
     n = n_jobs * per_job
     reset_to, step, grid = physics or _mjx_physics(sim_cfg, n, pad_offset_std)
     rng = np.random.default_rng(seed)
@@ -205,8 +205,9 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
         successes += np.asarray(info.reward).astype(int) * live
         robot_s += np.asarray(info.duration_s) * live
         attempts += live
+        # (a whole stack's last range ends where the env's stack is done)
         page_after = np.asarray(info.page) + np.asarray(info.sheets_moved)
-        range_done = counts_pages & (np.asarray(info.stack_done) | (page_after >= page_end))
+        range_done = counts_pages & (page_after >= page_end)
         finished = live & (range_done | (attempts >= limit))
         live &= ~finished
         for j in sorted(set(lane_job[finished])):

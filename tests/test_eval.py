@@ -156,10 +156,21 @@ def test_page_ranges_split_a_stack_and_its_attempt_limit():
     ranges = page_ranges("box", 3, 3)
     assert [(a, b) for a, b, _ in ranges] == [(0, 12), (12, 24), (24, 37)]
     assert [lim for *_, lim in ranges] == [52, 52, 57]           # 160 shared by the pages
-    assert page_ranges("single", 5, 3) == [(0, 1, 0)]
     for bad in (0, 58, 2.5):
         with pytest.raises(ValueError, match="segments"):
             page_ranges("book", bad, 3)
+    with pytest.raises(ValueError, match="single"):
+        page_ranges("single", 2, 3)
+
+
+def test_protocol_lanes_share_the_single_scenes_attempts_over_all_copies():
+    from flipbot_jax.evaluation import protocol_lanes
+
+    assert protocol_lanes("single", 2, 1, 100, 3) == [(0, 1, 50)] * 2      # as before ranges
+    assert protocol_lanes("single", 2, 6, 100, 3) == [(0, 1, 9)] * 12
+    assert protocol_lanes("book", 2, 2, 100, 3) == [(0, 28, 118), (28, 57, 123)] * 2
+    with pytest.raises(ValueError, match="segments"):
+        protocol_lanes("single", 2, 0, 100, 3)
 
 
 def test_mjx_page_ranges_flip_every_page_once_and_share_the_single_attempts():

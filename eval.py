@@ -55,6 +55,9 @@ def main(argv=None) -> int:
                     help="Newton iterations of the physics (default: the model's, 16)")
     ap.add_argument("--ls-iterations", type=int, default=None,
                     help="line-search iterations of the physics (default: the model's, 10)")
+    ap.add_argument("--physics-variant", default="default",
+                    help="the simulator's physics: default, or ft_contact (a swipe whose F/T "
+                         "tells the papers apart; README)")
     ap.add_argument("--pad-offset-mm", type=float, default=None,
                     help="gripper calibration / surface-height error per attempt, x and z "
                          "(1 sigma, mm; default: training's, 0.3)")
@@ -84,9 +87,13 @@ def main(argv=None) -> int:
         for s in scenarios:
             scenario_index(s)
         from flipbot_jax.evaluation import protocol_lanes
-        from flipbot_jax.sim import SimConfig
+        from flipbot_jax.sim import physics_variant
 
-        sim_cfg = SimConfig().with_solver(args.solver_iterations, args.ls_iterations)
+        try:
+            sim_cfg = physics_variant(args.physics_variant)
+        except ValueError as err:
+            raise ValueError(f"--physics-variant: {err}") from None
+        sim_cfg = sim_cfg.with_solver(args.solver_iterations, args.ls_iterations)
         for s in scenarios:   # names --segments if a stack has fewer pages than ranges
             try:
                 protocol_lanes(s, args.batch, args.segments, args.single_attempts,
@@ -102,9 +109,11 @@ def main(argv=None) -> int:
             methods.append(("flexflip", flexflip_policy))
         if args.no_prop_checkpoint:
             methods.append(("flipbot_no_prop", _any_paper(
-                jax_policy(Path(args.no_prop_checkpoint), expect_no_prop=True))))
+                jax_policy(Path(args.no_prop_checkpoint), expect_no_prop=True,
+                           physics_variant=args.physics_variant))))
         if args.checkpoint:
-            methods.append(("flipbot", _any_paper(jax_policy(Path(args.checkpoint)))))
+            methods.append(("flipbot", _any_paper(
+                jax_policy(Path(args.checkpoint), physics_variant=args.physics_variant))))
         if args.policy:
             methods.append(("exported", _any_paper(numpy_policy(Path(args.policy)))))
         if args.fixed_action:
@@ -223,9 +232,10 @@ def numpy_policy(folder: Path):
     return act
 
 
-def jax_policy(run: Path, expect_no_prop: bool = False):
+def jax_policy(run: Path, expect_no_prop: bool = False, physics_variant: str | None = None):
     """The deterministic policy of a run's newest checkpoint (exported afresh: the same
-    weights and arithmetic as the JAX policy, checked by the export parity test)."""
+    weights and arithmetic as the JAX policy, checked by the export parity test). Warns when
+    the run was trained on another physics variant than `physics_variant`."""
     import tempfile
 
     from flipbot_jax import checkpoint as ckpt_lib
@@ -238,6 +248,10 @@ def jax_policy(run: Path, expect_no_prop: bool = False):
     if not expect_no_prop and no_prop:
         raise ValueError(f"--checkpoint {run} was trained with --no-prop: "
                          "pass it as --no-prop-checkpoint")
+    trained_on = meta["config"].get("physics_variant", "default")
+    if physics_variant is not None and trained_on != physics_variant:
+        print(f"eval.py: warning: {run} was trained on physics variant {trained_on!r}, "
+              f"evaluated on {physics_variant!r}", file=sys.stderr)
 
     folder = Path(tempfile.mkdtemp()) / "policy"
     export_checkpoint(run / "checkpoints", folder)

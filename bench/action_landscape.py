@@ -39,6 +39,9 @@ def parse_args(argv=None):
     ap.add_argument("--coarse", action="store_true", help="x 3 x z 13 x theta 2 (quick look)")
     ap.add_argument("--repeats", type=int, default=1,
                     help="copies of each action in the batch (checks identical outcomes)")
+    ap.add_argument("--physics-variant", default="default",
+                    help="default or ft_contact (flipbot_jax.sim.physics_variant); the JSON "
+                         "overrides below apply on top of it")
     ap.add_argument("--geometry", default="{}",
                     help="JSON overrides of StackGeometry fields, e.g. '{\"solimp\": \"0.9 0.95 0.001 0.5 2\"}'")
     ap.add_argument("--physics-config", default="{}", help="JSON overrides of PhysicsConfig")
@@ -50,14 +53,17 @@ def parse_args(argv=None):
 
 
 def make_sim_config(args):
-    from flipbot_jax import mjcf, schedule
-    from flipbot_jax.scene import PhysicsConfig
-    from flipbot_jax.sim import SimConfig
+    import dataclasses
 
-    return SimConfig(geometry=mjcf.StackGeometry(**json.loads(args.geometry)),
-                     physics=PhysicsConfig(**json.loads(args.physics_config)),
-                     motion=schedule.MotionConfig(**json.loads(args.motion))
-                     ).with_solver(args.iterations, args.ls_iterations)
+    from flipbot_jax.sim import physics_variant
+
+    base = physics_variant(getattr(args, "physics_variant", "default"))
+    return dataclasses.replace(
+        base,
+        geometry=dataclasses.replace(base.geometry, **json.loads(args.geometry)),
+        physics=dataclasses.replace(base.physics, **json.loads(args.physics_config)),
+        motion=dataclasses.replace(base.motion, **json.loads(args.motion)),
+    ).with_solver(args.iterations, args.ls_iterations)
 
 
 def grid_actions(args):

@@ -9,7 +9,6 @@ c_mujoco_steps_per_s for the same MJCF in C MuJoCo on all CPU cores (`mujoco.rol
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -29,6 +28,7 @@ def main(argv=None):
     ap.add_argument("--ls-iterations", type=int, default=None)
     ap.add_argument("--c-batch", type=int, default=None, help="C MuJoCo attempts (default 8/core)")
     ap.add_argument("--skip-c", action="store_true")
+    ap.add_argument("--physics-variant", default="default", help="default or ft_contact")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -38,14 +38,11 @@ def main(argv=None):
         jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
 
-    from flipbot_jax import mjcf
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
-    from flipbot_jax.sim import SimConfig
+    from flipbot_jax.sim import physics_variant
 
-    g = mjcf.StackGeometry()
-    kw = {k: v for k, v in (("solver_iterations", args.iterations),
-                            ("ls_iterations", args.ls_iterations)) if v is not None}
-    sim_cfg = SimConfig(geometry=dataclasses.replace(g, **kw))
+    sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
+                                                                args.ls_iterations)
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),
                                tilts_deg=(0.0, 30.0, 60.0))
@@ -78,6 +75,7 @@ def main(argv=None):
         "precision": "float64" if args.x64 else "float32",
         "solver_iterations": sim_cfg.geometry.solver_iterations,
         "ls_iterations": sim_cfg.geometry.ls_iterations,
+        "physics_variant": args.physics_variant,
         "physics_steps_per_attempt": steps_per_attempt,
         "attempts_per_s": attempts / wall,
         "physics_steps_per_s": attempts * steps_per_attempt / wall,

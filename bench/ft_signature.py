@@ -1,6 +1,7 @@
 """F/T after the swipe by paper type and page index (the paper's Fig. 3), as a PNG and JSON.
 
-    python bench/ft_signature.py [--physics c|mjx] [--out ft_signature.png] [--json]
+    python bench/ft_signature.py [--physics c|mjx] [--physics-variant ft_contact]
+        [--out ft_signature.png] [--json]
 
 Each point is one swipe on a book of 60 pages at the given page, nominal paper properties,
 sensor noise off, C MuJoCo float64 by default (MJX with --physics mjx).
@@ -23,6 +24,7 @@ CHANNELS = ["fx (N)", "fy (N)", "fz (N)", "mx (N m)", "my (N m)", "mz (N m)"]
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--physics", choices=("c", "mjx"), default="c")
+    ap.add_argument("--physics-variant", default="default", help="default or ft_contact")
     ap.add_argument("--tilt", type=float, default=0.0)
     ap.add_argument("--pages", default="0,8,16,24,32,40,48,56")
     ap.add_argument("--out", default="ft_signature.png")
@@ -31,7 +33,9 @@ def main(argv=None):
 
     from flipbot_jax.papers import BUILTIN_PAPERS
     from flipbot_jax.scene import nominal_scene, stack_scenes
-    from flipbot_jax.sim import SimConfig
+    from flipbot_jax.sim import physics_variant
+
+    sim_cfg = physics_variant(args.physics_variant)
 
     pages = [int(p) for p in args.pages.split(",")]
     scenes = [nominal_scene("book", BUILTIN_PAPERS[name], args.tilt, page=pg)
@@ -39,14 +43,14 @@ def main(argv=None):
     if args.physics == "c":
         from flipbot_jax.cmujoco import CSimulator
 
-        _, _, obs, _, _ = CSimulator(SimConfig()).swipe(scenes, np.random.default_rng(0))
+        _, _, obs, _, _ = CSimulator(sim_cfg).swipe(scenes, np.random.default_rng(0))
         ft = obs["ft"]
     else:
         import jax
 
         from flipbot_jax.env import EnvConfig, PaperStackEnv
 
-        env = PaperStackEnv(EnvConfig())
+        env = PaperStackEnv(EnvConfig(sim=sim_cfg))
         st = jax.jit(env.batch_reset_to)(jax.tree.map(np.asarray, stack_scenes(scenes)),
                                          jax.random.PRNGKey(0))
         ft = np.asarray(st.swipe.obs.ft)
@@ -65,10 +69,12 @@ def main(argv=None):
         ax.set_ylabel(CHANNELS[ch])
         ax.grid(alpha=0.3)
     axes[0].legend()
-    fig.suptitle(f"F/T after the swipe, book, tilt {args.tilt:g} deg ({args.physics} physics)")
+    fig.suptitle(f"F/T after the swipe, book, tilt {args.tilt:g} deg ({args.physics} physics, "
+                 f"{args.physics_variant} variant)")
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)
-    result = {"pages": pages, "papers": list(BUILTIN_PAPERS), "ft": ft.tolist(),
+    result = {"physics_variant": args.physics_variant, "pages": pages,
+              "papers": list(BUILTIN_PAPERS), "ft": ft.tolist(),
               "png": args.out}
     print(json.dumps(result) if args.json else f"wrote {args.out}")
 

@@ -114,7 +114,8 @@ class CSimulator:
         reset = self._was_reset(traj)
         states = traj[:, -1]
         scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
-        ft = sens[:, -motion.ft_average_steps:, :6].mean(axis=1)
+        start, stop = motion.ft_window()
+        ft = sens[:, start:stop, :6].mean(axis=1)
         if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
             ft = ft - sens_free[:, -motion.ft_average_steps:, :6].mean(axis=1)
         ft = ft + np.array([float(p.ft_noise_std) for p in scenes])[:, None] * scale * \

@@ -45,6 +45,10 @@ class StackGeometry:
     slide_armature: float = 0.01   # kg, on each sheet's root slides
     contact_timeconst_s: float = 0.002
     solimp: str = "0.95 0.99 0.0005 0.5 2"
+    # friction model (the defaults are the model's; `sim.physics_variant("ft_contact")` changes them)
+    cone: str = "pyramidal"            # or "elliptic"
+    impratio: float = 1.0              # frictional / normal impedance ratio
+    interface_solreffriction: str = ""  # solreffriction of the sheet and block contacts ("": solref)
     timestep_s: float = 0.001
     solver_iterations: int = 16  # Newton: converges on this model; 8 does not (BENCHMARKS.md)
     ls_iterations: int = 10
@@ -58,10 +62,25 @@ class StackGeometry:
                 raise ValueError(f"geometry field '{name}' must be a positive integer, got {v!r}")
         if self.pad_links > self.n_links:
             raise ValueError("geometry field 'pad_links' must not exceed 'n_links'")
-        for name in ("length_m", "width_m", "pad_radius_m", "wrist_mass_kg", "timestep_s"):
+        for name in ("length_m", "width_m", "pad_radius_m", "wrist_mass_kg", "timestep_s",
+                     "impratio"):
             v = getattr(self, name)
             if not v > 0:
                 raise ValueError(f"geometry field '{name}' must be positive, got {v!r}")
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "
+                             f"got {self.cone!r}")
+        for name, n in (("solimp", 5), ("interface_solreffriction", 2)):
+            v = getattr(self, name)
+            if name != "solimp" and v == "":
+                continue
+            try:
+                ok = len([float(x) for x in v.split()]) == n
+            except (AttributeError, ValueError):
+                ok = False
+            if not ok:
+                raise ValueError(f"geometry field '{name}' must be {n} numbers separated by "
+                                 f"spaces, got {v!r}")
 
     @property
     def link_length_m(self) -> float:
@@ -103,8 +122,9 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
         '<mujoco model="flipbot_stack">',
         '  <compiler angle="radian" autolimits="true"/>',
         f'  <option timestep="{g.timestep_s}" iterations="{g.solver_iterations}" '
-        f'ls_iterations="{g.ls_iterations}" solver="Newton" cone="pyramidal" '
-        'integrator="implicitfast" gravity="0 0 -9.81">',
+        f'ls_iterations="{g.ls_iterations}" solver="Newton" cone="{g.cone}" '
+        + (f'impratio="{g.impratio}" ' if g.impratio != 1.0 else '')
+        + 'integrator="implicitfast" gravity="0 0 -9.81">',
         '    <flag warmstart="enable"/>',
         '  </option>',
         '  <asset>',
@@ -170,9 +190,11 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
         '  <contact>',
     ]
     for g1, g2, cls in _pairs(g):
+        friction_ref = (f' solreffriction="{g.interface_solreffriction}"'
+                        if g.interface_solreffriction and not cls.startswith("pad_") else '')
         lines.append(f'    <pair name="{cls}:{g1}:{g2}" geom1="{g1}" geom2="{g2}" condim="3" '
                      f'friction="0.5 0.5 0.005 0.0001 0.0001" '
-                     f'solref="{g.contact_timeconst_s} 1" solimp="{g.solimp}"/>')
+                     f'solref="{g.contact_timeconst_s} 1" solimp="{g.solimp}"{friction_ref}/>')
     lines += [
         '  </contact>',
         '  <actuator>',

@@ -30,7 +30,7 @@ import numpy as np
 from flax import struct
 
 from flipbot_jax import mjcf
-from flipbot_jax.papers import RELATIVE_STD, Paper
+from flipbot_jax.papers import PRINTER, RELATIVE_STD, Paper
 
 SCENARIOS = ("book", "box", "single")
 PAPER_NUMERIC = ("static_friction", "kinetic_friction", "youngs_modulus_gpa", "density_gsm",
@@ -61,7 +61,9 @@ class PhysicsConfig:
     """Constants of the paper-to-simulation mapping (static; documented in the README)."""
 
     thickness_scale: float = 8.0
-    pad_friction: float = 1.2          # TPU finger skin on paper
+    pad_friction: float = 1.2          # TPU finger skin on (printer) paper
+    pad_friction_follows_paper: bool = False   # True: scaled by the paper's static friction
+                                               # relative to printer paper's (Table II)
     pad_stiffness: float = 400.0       # N/m, the inflated finger's compliance
     stack_compliance_n: float = 10.0   # stack stiffness = this / stack height (N/m with height in m)
     max_stack_stiffness: float = 3000.0
@@ -118,6 +120,15 @@ class SceneMapper:
         self.dof_jnt = np.array(m.dof_jntid)
 
     # --- derived physical quantities -------------------------------------------------------
+    def pad_friction(self, p: SceneParams):
+        """Finger-on-sheet friction. Table II measures no finger; with
+        `pad_friction_follows_paper` its grip follows the paper's surface as the paper-on-paper
+        static friction does."""
+        ph = self.physics
+        if not ph.pad_friction_follows_paper:
+            return ph.pad_friction
+        return ph.pad_friction * p.static_friction / PRINTER.static_friction
+
     def sheet_radius(self, p: SceneParams, xp=np):
         return 0.5 * self.physics.thickness_scale * p.thickness_mm * 1e-3
 
@@ -199,7 +210,8 @@ class SceneMapper:
         fr = xp.asarray(self.base_pair_friction)
         for idx, value in ((ids["top_pairs"], p.kinetic_friction),
                            (ids["sheet_pairs"], mu), (ids["block_pairs"], mu),
-                           (ids["pad_pairs"], ph.pad_friction), (ids["padblock_pairs"], mu)):
+                           (ids["pad_pairs"], self.pad_friction(p)),
+                           (ids["padblock_pairs"], mu)):
             fr = _set(fr, (idx, 0), value, xp)
             fr = _set(fr, (idx, 1), value, xp)
 

@@ -23,11 +23,14 @@ class MotionConfig:
     descend_steps: int = 100           # down to the estimated surface + tolerance
     tolerance_m: float = 0.001         # clearance above the estimated surface
     inflate_steps: int = 80            # pressurised finger presses into the stack
+    dwell_steps: int = 0               # hold pressed before the rub (0: rub at once; the
+                                       # wrist servo's time constant is about 50 ms)
     swipe_press_m: float = 0.0015      # how far the inflated finger presses below contact
     rub_steps: int = 60                # the swipe: a short rub towards the spine
     rub_m: float = 0.003
     sense_steps: int = 40              # hold, then read the F/T sensor
-    ft_average_steps: int = 10         # F/T is the mean of the last readings
+    ft_average_steps: int = 10         # F/T is the mean of this many readings ...
+    ft_during_rub: bool = False        # ... centred on the rub (True) or the last of the hold
     ft_tare: bool = True               # bias the F/T in free air (end of the hover) first, as
                                        # a robot controller zeroes its sensor before contact
     move_steps: int = 80               # to the pose chosen by the action
@@ -40,16 +43,34 @@ class MotionConfig:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if f.name.endswith("_steps"):
-                if not isinstance(v, int) or v < 1:
-                    raise ValueError(f"motion field '{f.name}' must be a positive integer")
+                least = 0 if f.name == "dwell_steps" else 1
+                if isinstance(v, bool) or not isinstance(v, int) or v < least:
+                    kind = "a non-negative" if least == 0 else "a positive"
+                    raise ValueError(f"motion field '{f.name}' must be {kind} integer")
+            elif isinstance(v, bool):
+                continue
             elif not np.isfinite(v):
                 raise ValueError(f"motion field '{f.name}' must be finite")
-        if self.ft_average_steps > self.sense_steps:
-            raise ValueError("motion field 'ft_average_steps' must not exceed 'sense_steps'")
+        window = "rub_steps" if self.ft_during_rub else "sense_steps"
+        if self.ft_average_steps > getattr(self, window):
+            raise ValueError(f"motion field 'ft_average_steps' must not exceed '{window}'")
+        if self.ft_tare and self.ft_average_steps > self.settle_steps:
+            raise ValueError("motion field 'ft_average_steps' must not exceed 'settle_steps' "
+                             "(the tare averages the end of the hover)")
 
     @property
     def swipe_steps(self) -> int:
-        return self.descend_steps + self.inflate_steps + self.rub_steps + self.sense_steps
+        return (self.descend_steps + self.inflate_steps + self.dwell_steps + self.rub_steps
+                + self.sense_steps)
+
+    def ft_window(self) -> tuple[int, int]:
+        """[start, stop) of the swipe's physics steps whose F/T readings are averaged."""
+        if self.ft_during_rub:
+            rub_start = self.descend_steps + self.inflate_steps + self.dwell_steps
+            start = rub_start + (self.rub_steps - self.ft_average_steps) // 2
+        else:
+            start = self.swipe_steps - self.ft_average_steps
+        return start, start + self.ft_average_steps
 
     @property
     def act_steps(self) -> int:
@@ -91,6 +112,7 @@ def swipe_controls(surface_z, pad_radius: float, offset, cfg: MotionConfig, xp=n
     parts = [
         _ramp(hover, touch, cfg.descend_steps, xp),
         _ramp(touch, pressed, cfg.inflate_steps, xp),
+        xp.broadcast_to(pressed, (cfg.dwell_steps, 3)),
         _ramp(pressed, rubbed, cfg.rub_steps, xp),
         xp.broadcast_to(rubbed, (cfg.sense_steps, 3)),
     ]

@@ -43,6 +43,35 @@ class SimConfig:
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
 
 
+PHYSICS_VARIANTS = ("default", "ft_contact")
+
+
+def physics_variant(name: str) -> SimConfig:
+    """The simulator of a named physics variant.
+
+    default: the model as documented in the README.
+    ft_contact: a swipe whose F/T tells the papers apart (README, "Known limitation"): elliptic
+      friction cones; soft friction (solreffriction 0.02 s, 10x the normal time constant) at
+      the sheet and block contacts, so that the second sheet stays put; the finger's friction
+      follows the paper's static friction; the finger dwells 150 steps pressed before the rub,
+      and the F/T is the mean of 30 readings centred on the rub. Not the default: its printer
+      band is much wider, one fixed action singulates on all nine book scenes, and MJX takes
+      about 1.9x the default's time per attempt (RESULTS.md).
+    """
+    if name == "default":
+        return SimConfig()
+    if name == "ft_contact":
+        cfg = SimConfig()
+        return dataclasses.replace(
+            cfg,
+            geometry=dataclasses.replace(cfg.geometry, cone="elliptic",
+                                         interface_solreffriction="0.02 1"),
+            physics=dataclasses.replace(cfg.physics, pad_friction_follows_paper=True),
+            motion=dataclasses.replace(cfg.motion, dwell_steps=150, ft_average_steps=30,
+                                       ft_during_rub=True))
+    raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
+
+
 class Simulator:
     """Holds the compiled-in structure; every method is a pure function of its arguments."""
 

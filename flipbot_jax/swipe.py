@@ -51,7 +51,8 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
     ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
                                               p.pad_offset_m, motion, jnp)
     d, ft, _ = sim.rollout(m, d, ctrls)
-    ft = ft[-motion.ft_average_steps:].mean(axis=0)
+    start, stop = motion.ft_window()
+    ft = ft[start:stop].mean(axis=0)
     if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
         ft = ft - ft_free[-motion.ft_average_steps:].mean(axis=0)
     ft_scale = jnp.asarray([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])

@@ -27,7 +27,7 @@ from flipbot_jax import replay
 from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
 from flipbot_jax.outcome import MODES
 from flipbot_jax.sac import SAC, SACConfig
-from flipbot_jax.sim import SimConfig
+from flipbot_jax.sim import PHYSICS_VARIANTS, SimConfig, physics_variant
 
 BACKENDS = ("mjx", "c")
 
@@ -49,6 +49,7 @@ class TrainConfig:
     keep_checkpoints: int = 3
     eval_attempts: int = 64
     solver_iterations: int | None = None   # override the MJCF's Newton iterations (16)
+    physics_variant: str = "default"   # or "ft_contact" (sim.physics_variant)
     max_minutes: float | None = None   # stop (and checkpoint) when the wall-clock budget is spent
     sac: SACConfig = SACConfig()
     scenes: SceneDistribution = SceneDistribution(
@@ -67,6 +68,9 @@ class TrainConfig:
         if self.buffer_size < self.sac.batch_size:
             raise ValueError(f"train field 'buffer_size' ({self.buffer_size}) is smaller than "
                              f"sac.batch_size ({self.sac.batch_size})")
+        if self.physics_variant not in PHYSICS_VARIANTS:
+            raise ValueError(f"train field 'physics_variant' must be one of {PHYSICS_VARIANTS}, "
+                             f"got {self.physics_variant!r}")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError("train field 'max_minutes' must be positive")
 
@@ -132,7 +136,7 @@ def with_overrides(cfg: TrainConfig, overrides: dict) -> TrainConfig:
 
 
 def sim_config(cfg: TrainConfig) -> SimConfig:
-    return SimConfig().with_solver(cfg.solver_iterations)
+    return physics_variant(cfg.physics_variant).with_solver(cfg.solver_iterations)
 
 
 # --- the training units ---------------------------------------------------------------------

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flipbot_jax import cmujoco, papers, scene
-from flipbot_jax.sim import SimConfig
+from flipbot_jax.sim import SimConfig, physics_variant
 
 
 @pytest.fixture(scope="module")
@@ -78,24 +78,47 @@ def test_ft_responds_to_the_paper(csim):
         assert np.abs(fts[a] - fts[b]).max() > 5e-3, (a, b, fts)
 
 
+def ft_ranges_disjoint(sim, features=lambda ft: ft[:, [0, 2, 4]]):
+    """For each pair of papers: is some feature's range over pages 0 / 40 and tilts 0 / 60 deg
+    disjoint from the other paper's? Features: fx, fz, my by default. (Nominal papers, sensor
+    noise as default.)"""
+    ranges = {}
+    for paper in ("printer", "coated", "plastic"):
+        scenes = [scene.nominal_scene("book", papers.load_paper(paper), tilt, page=page)
+                  for tilt in (0.0, 60.0) for page in (0, 40)]
+        _, _, obs, _, div = sim.swipe(scenes, np.random.default_rng(0))
+        assert not div.any()
+        f = np.asarray(features(np.asarray(obs["ft"]))).reshape(len(scenes), -1)
+        ranges[paper] = (f.min(axis=0), f.max(axis=0))
+    out = {}
+    for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
+        (lo_a, hi_a), (lo_b, hi_b) = ranges[a], ranges[b]
+        out[a, b] = bool(((hi_a < lo_b) | (hi_b < lo_a)).any())
+    return out
+
+
 @pytest.mark.xfail(strict=True, reason="known limitation (README): at these slip speeds the "
                    "finger's soft friction does not follow the paper, so the papers' F/T overlap")
 def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
     """The issue's 'F/T differs systematically between paper types': over pages and tilts,
     some channel's range for one paper does not overlap another's. Strict: it must start
     failing as 'unexpectedly passed' once the physics shows it, so that this mark is removed."""
-    ranges = {}
-    for paper in ("printer", "coated", "plastic"):
-        scenes = [scene.nominal_scene("book", papers.load_paper(paper), tilt, page=page)
-                  for tilt in (0.0, 60.0) for page in (0, 40)]
-        _, _, obs, _, div = csim.swipe(scenes, np.random.default_rng(0))
-        assert not div.any()
-        ft = np.asarray(obs["ft"])
-        ranges[paper] = (ft.min(axis=0), ft.max(axis=0))
-    for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
-        (lo_a, hi_a), (lo_b, hi_b) = ranges[a], ranges[b]
-        disjoint = (hi_a < lo_b) | (hi_b < lo_a)
-        assert disjoint[[0, 2, 4]].any(), (a, b, ranges[a], ranges[b])
+    disjoint = ft_ranges_disjoint(csim)
+    assert all(disjoint.values()), disjoint
+
+
+def test_ft_contact_variant_tells_the_papers_apart():
+    """The opt-in variant (sim.physics_variant('ft_contact')): the friction the finger feels,
+    fx / fz, separates all three papers over pages and tilts; the default model's does not.
+    Its raw channels separate printer from the other two (coated and plastic overlap)."""
+    ratio = lambda ft: ft[:, 0] / ft[:, 2]
+    variant = cmujoco.CSimulator(physics_variant("ft_contact"))
+    disjoint = ft_ranges_disjoint(variant, ratio)
+    assert all(disjoint.values()), disjoint
+    raw = ft_ranges_disjoint(variant)
+    assert raw["printer", "coated"] and raw["printer", "plastic"], raw
+    default = ft_ranges_disjoint(cmujoco.CSimulator(SimConfig()), ratio)
+    assert not any(default.values()), default
 
 
 def test_all_scenarios_run_and_depth_sees_the_stack(csim):

@@ -130,3 +130,66 @@ def test_scene_mapping_follows_the_physics():
 def test_committed_mjcf_is_current():
     """mjx_models/flipbot_stack.xml is what the generator writes (python -m flipbot_jax.mjcf)."""
     assert (mjcf.MODELS_DIR / "flipbot_stack.xml").read_text() == mjcf.build_xml()
+
+
+def test_physics_variants():
+    """'default' is the model; 'ft_contact' changes only what its docstring lists; bad names
+    and bad friction fields are named."""
+    import dataclasses
+
+    import mujoco
+
+    from flipbot_jax.sim import SimConfig, physics_variant
+
+    assert physics_variant("default") == SimConfig()
+    with pytest.raises(ValueError, match="unknown physics variant 'nope'"):
+        physics_variant("nope")
+    v = physics_variant("ft_contact")
+    assert dataclasses.replace(v.geometry, cone="pyramidal",
+                               interface_solreffriction="") == mjcf.StackGeometry()
+    m = mujoco.MjModel.from_xml_string(mjcf.build_xml(v.geometry))
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    for i in range(m.npair):
+        cls = m.pair(i).name.split(":")[0]
+        ref = m.pair_solreffriction[i]
+        if cls.startswith("pad_"):
+            assert ref[0] == 0.0, cls    # the finger keeps the normal solref
+        else:
+            assert ref.tolist() == [0.02, 1.0], cls
+    # the finger's friction follows the paper's static friction, printer paper's is the base
+    g = v.geometry
+    mapper = scene.SceneMapper(m, g, v.physics)
+    pad = mapper.ids["pad_pairs"][0]
+    for paper in (papers.PRINTER, papers.COATED):
+        f = mapper.model_fields(scene.nominal_scene("book", paper, 0.0))
+        assert f["pair_friction"][pad, 0] == pytest.approx(
+            1.2 * paper.static_friction / papers.PRINTER.static_friction)
+    # the swipe dwells, and reads the F/T centred on the rub
+    mo = v.motion
+    assert mo.swipe_steps == schedule.MotionConfig().swipe_steps + 150
+    rub_start = mo.descend_steps + mo.inflate_steps + mo.dwell_steps
+    assert mo.ft_window() == (rub_start + 15, rub_start + 45)
+    with pytest.raises(ValueError, match="'cone'"):
+        mjcf.StackGeometry(cone="round")
+    with pytest.raises(ValueError, match="interface_solreffriction"):
+        mjcf.StackGeometry(interface_solreffriction="0.02")
+    with pytest.raises(ValueError, match="impratio"):
+        mjcf.StackGeometry(impratio=0.0)
+
+
+def test_swipe_schedule_dwell_and_ft_window():
+    default = schedule.MotionConfig()
+    assert default.ft_window() == (default.swipe_steps - 10, default.swipe_steps)
+    dwell = schedule.MotionConfig(dwell_steps=7)
+    ctrls, end = schedule.swipe_controls(0.01, 0.008, np.zeros(2), dwell)
+    assert ctrls.shape == (dwell.swipe_steps, 3)
+    held = ctrls[default.descend_steps + default.inflate_steps - 1:][:8]
+    assert np.all(held == held[0])     # the last press target, then 7 steps held there
+    np.testing.assert_allclose(end, schedule.swipe_controls(0.01, 0.008, np.zeros(2),
+                                                            default)[1])
+    with pytest.raises(ValueError, match="dwell_steps"):
+        schedule.MotionConfig(dwell_steps=-1)
+    with pytest.raises(ValueError, match="'rub_steps'"):
+        schedule.MotionConfig(ft_during_rub=True, ft_average_steps=61)
+    with pytest.raises(ValueError, match="settle_steps"):
+        schedule.MotionConfig(settle_steps=5)

@@ -1,0 +1,101 @@
+"""MJX physics alone (no ray cast, no learner): steps/s against batch size.
+
+    python bench/physics_scaling.py --json --batches 4096,16384,32768 [--steps 790]
+
+For each batch size, every environment draws one of the 27 scenes and runs the controls of a
+whole attempt (settle, swipe to the surface height the model knows, a random action), the same
+controls the C MuJoCo figure of `bench/env_throughput.py` steps. Prints one JSON line per batch
+size: device, batch, steps, physics_steps_per_s, compile_s, and XLA_FLAGS as set. How the cost
+of a batched step grows with the batch tells whether the GPU is busy or waiting on launches.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def parse_batches(text: str) -> list[int]:
+    try:
+        batches = [int(b) for b in text.split(",") if b.strip()]
+    except ValueError:
+        raise SystemExit(f"--batches must be comma-separated integers, got {text!r}")
+    if not batches or min(batches) < 1:
+        raise SystemExit(f"--batches must list positive integers, got {text!r}")
+    return batches
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--batches", default="4096", help="comma-separated batch sizes")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="physics steps per rollout (default: a whole attempt)")
+    ap.add_argument("--repeats", type=int, default=2, help="timed rollouts after the warm one")
+    ap.add_argument("--iterations", type=int, default=None, help="Newton iterations")
+    ap.add_argument("--ls-iterations", type=int, default=None, help="line-search steps")
+    ap.add_argument("--physics-variant", default="default", help="default or ft_contact")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    batches = parse_batches(args.batches)
+
+    import jax
+    import jax.numpy as jnp
+
+    from flipbot_jax import schedule
+    from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
+    from flipbot_jax.sim import physics_variant
+
+    scenes = SceneDistribution(scenarios=("book", "box", "single"),
+                               papers=("printer", "coated", "plastic"),
+                               tilts_deg=(0.0, 30.0, 60.0))
+    sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
+                                                                args.ls_iterations)
+    env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
+    sim, motion = env.sim, env.cfg.sim.motion
+    n_steps = args.steps or motion.attempt_steps
+    if n_steps < 1:
+        raise SystemExit("--steps must be positive")
+
+    def one(key):
+        k_scene, k_act = jax.random.split(key)
+        p = env.sample_scene(k_scene)
+        m = sim.scene_model(p)
+        d = sim.initial_data(m, p)
+        sw, end = schedule.swipe_controls(sim.mapper.surface_height(p, jnp),
+                                          env.cfg.sim.geometry.pad_radius_m, p.pad_offset_m,
+                                          motion, jnp)
+        action = env.cfg.grid.physical(
+            env.cfg.grid.snap(jax.random.uniform(k_act, (4,), minval=-1, maxval=1), jnp), jnp)
+        ctrls = jnp.concatenate([schedule.settle_controls(motion, jnp), sw,
+                                 schedule.act_controls(end, action, motion, jnp)])[:n_steps]
+        d, _, drag = sim.rollout(m, d, ctrls)
+        return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
+
+    run = jax.jit(lambda key, n: jax.vmap(one)(jax.random.split(key, n)), static_argnums=1)
+    for batch in batches:
+        t0 = time.time()
+        compiled = run.lower(jax.random.PRNGKey(0), batch).compile()
+        compile_s = time.time() - t0
+        jax.block_until_ready(compiled(jax.random.PRNGKey(1)))  # warm
+        t0 = time.time()
+        for i in range(args.repeats):
+            out = compiled(jax.random.PRNGKey(2 + i))
+        jax.block_until_ready(out)
+        wall = (time.time() - t0) / args.repeats
+        row = {"device": str(jax.devices()[0].device_kind), "batch": batch, "steps": n_steps,
+               "physics_steps_per_s": batch * n_steps / wall,
+               "batched_step_ms": 1e3 * wall / n_steps, "compile_s": compile_s,
+               "solver_iterations": env.cfg.sim.geometry.solver_iterations,
+               "ls_iterations": env.cfg.sim.geometry.ls_iterations,
+               "physics_variant": args.physics_variant,
+               "xla_flags": os.environ.get("XLA_FLAGS", "")}
+        print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
+
+
+if __name__ == "__main__":
+    main()

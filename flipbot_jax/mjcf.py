@@ -211,11 +211,6 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
     return "\n".join(lines) + "\n"
 
 
-def pair_classes(g: StackGeometry = StackGeometry()) -> list[str]:
-    """The class of each contact pair, in model order."""
-    return [cls for _, _, cls in _pairs(g)]
-
-
 def write_models(g: StackGeometry = StackGeometry()) -> Path:
     """Write the default scene MJCF into mjx_models/."""
     path = MODELS_DIR / "flipbot_stack.xml"

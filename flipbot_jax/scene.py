@@ -79,7 +79,9 @@ def _ids(m: mujoco.MjModel, g: mjcf.StackGeometry) -> dict[str, np.ndarray]:
     bid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)
     jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
     K, N = g.n_sheets, g.n_links
-    classes = np.array(mjcf.pair_classes(g))
+    # MuJoCo's compiler reorders contact pairs, so each pair's class comes from its name
+    # ("class:geom1:geom2", mjcf.build_xml), not from the order the MJCF lists them in
+    classes = np.array([m.pair(i).name.split(":")[0] for i in range(m.npair)])
     return dict(
         sheet_geoms=np.array([[gid(mjcf.sheet_geom(k, i)) for i in range(N)] for k in range(K)]),
         surface_geoms=np.array([[gid(mjcf.sheet_geom(k, i) + "_surface") for i in range(N)]

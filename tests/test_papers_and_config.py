@@ -120,6 +120,14 @@ def test_scene_mapping_follows_the_physics():
     assert f["jnt_stiffness"][m.dof_jntid[dof]] == pytest.approx(ei / ll)
     assert f["pair_friction"][mapper.ids["top_pairs"][0], 0] == pytest.approx(0.259)
     assert f["pair_friction"][mapper.ids["sheet_pairs"][0], 0] == pytest.approx(0.334)
+    # every pair gets its own class's friction, whatever order MuJoCo compiled the pairs in
+    expected = {"top_interface": 0.259, "sheet_sheet": 0.334, "sheet_block": 0.334,
+                "pad_sheet": scene.PhysicsConfig().pad_friction, "pad_block": 0.334}
+    for i in range(m.npair):
+        cls, g1, g2 = m.pair(i).name.split(":")
+        assert {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, m.pair_geom1[i]),
+                mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, m.pair_geom2[i])} == {g1, g2}
+        assert f["pair_friction"][i, :2] == pytest.approx([expected[cls]] * 2), m.pair(i).name
     np.testing.assert_allclose(f["gravity"], 9.81 * np.array([-0.5, 0, -np.sqrt(3) / 2]))
     # fewer pages left -> a lower, stiffer stack
     q = scene.nominal_scene("book", papers.PLASTIC, 30.0, page=40)

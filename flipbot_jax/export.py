@@ -50,7 +50,14 @@ def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGri
     from flipbot_jax.training import sim_config   # training imports this module
 
     out_dir = Path(out_dir)
-    ft_tare = sim_config(cfg).motion.ft_tare
+    sim_cfg = sim_config(cfg)
+    motion, ft_tare = sim_cfg.motion, sim_cfg.motion.ft_tare
+    n_ft = motion.ft_average_steps
+    ft_ms = n_ft * sim_cfg.geometry.timestep_s * 1e3
+    if motion.ft_during_rub:
+        reading = f"mean of {n_ft} readings ({ft_ms:g} ms) centred on the rub"
+    else:
+        reading = f"mean of the last {n_ft} readings ({ft_ms:g} ms) after pressing and rubbing"
     if sac.cfg.encoder != "pooled":
         raise ValueError("export supports the 'pooled' encoder only")
     layers, arrays = _actor_layers(jax.device_get(learner.actor_params))
@@ -78,7 +85,7 @@ def export_policy(sac, learner, cfg, out_dir: Path, grid: ActionGrid = ActionGri
                    "range": FT_RANGE,
                    "bias": ("zeroed in free air before the swipe (hovering, fingers open)"
                             if ft_tare else "raw, not zeroed"),
-                   "reading": "mean of the last readings after pressing and rubbing"},
+                   "reading": reading},
             "features": "[mean of the depth crop, fx, fy, fz, mx, my, mz]",
             "normalisation": {"kind": "(features - mean) / std, clipped", "clip": NORM_CLIP},
             "no_prop": bool(sac.cfg.no_prop),

@@ -45,10 +45,10 @@ class StackGeometry:
     slide_armature: float = 0.01   # kg, on each sheet's root slides
     contact_timeconst_s: float = 0.002
     solimp: str = "0.95 0.99 0.0005 0.5 2"
-    # friction model (the defaults are the model's; `sim.physics_variant("ft_contact")` changes them)
+    # friction model: defaults are the model's; `sim.physics_variant("ft_contact")` changes them
     cone: str = "pyramidal"            # or "elliptic"
     impratio: float = 1.0              # frictional / normal impedance ratio
-    interface_solreffriction: str = ""  # solreffriction of the sheet and block contacts ("": solref)
+    interface_solreffriction: str = ""  # of the sheet and block contacts ("": their solref)
     timestep_s: float = 0.001
     solver_iterations: int = 16  # Newton: converges on this model; 8 does not (BENCHMARKS.md)
     ls_iterations: int = 10

@@ -170,3 +170,18 @@ def test_eval_and_robot_loop_run_the_exported_module(exported, capsys, tmp_path)
     assert robot_loop.main([str(out), "--attempts", "2"]) == 0
     assert "success rate" in capsys.readouterr().out
     assert eval_cli.main(["--policy", str(out), "--tilt", "80"]) == 2
+
+
+def test_manifest_says_how_the_ft_was_read(exported, tmp_path):
+    """The robot must read F/T the way training did: the manifest follows the physics variant."""
+    import dataclasses
+    import json
+
+    sac, state, out, _ = exported
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["observation"]["ft"]["reading"].startswith("mean of the last 10 readings")
+    cfg = dataclasses.replace(PRESETS["tiny"], physics_variant="ft_contact")
+    export_lib.export_policy(sac, state, cfg, tmp_path / "variant")
+    manifest = json.loads((tmp_path / "variant" / "manifest.json").read_text())
+    assert manifest["observation"]["ft"]["reading"] == "mean of 30 readings (30 ms) centred on the rub"
+    assert manifest["trained_with"]["config"]["physics_variant"] == "ft_contact"

@@ -57,7 +57,7 @@ def make_sim_config(args):
 
     from flipbot_jax.sim import physics_variant
 
-    base = physics_variant(getattr(args, "physics_variant", "default"))
+    base = physics_variant(args.physics_variant)
     return dataclasses.replace(
         base,
         geometry=dataclasses.replace(base.geometry, **json.loads(args.geometry)),

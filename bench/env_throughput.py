@@ -104,11 +104,9 @@ def c_mujoco_throughput(sim_cfg, batch=None):
     m = c.scene_model(scene)
     state = c.initial_state(m)
     motion = sim_cfg.motion
-    settle = schedule.settle_controls(motion)
-    sw, end = schedule.swipe_controls(c.mapper.surface_height(scene), sim_cfg.geometry.pad_radius_m,
-                                      np.zeros(2), motion)
-    act = schedule.act_controls(end, np.array([0.0, -0.001, 0.0, 1.0]), motion)
-    ctrls = np.concatenate([settle, sw, act])[None].repeat(batch, 0)
+    ctrls = schedule.whole_attempt_controls(
+        c.mapper.surface_height(scene), sim_cfg.geometry.pad_radius_m, np.zeros(2),
+        np.array([0.0, -0.001, 0.0, 1.0]), motion)[None].repeat(batch, 0)
     states = state[None].repeat(batch, 0)
     c.rollout([m] * 2, states[:2], ctrls[:2])  # warm the pool
     t0 = time.time()

@@ -58,21 +58,19 @@ def main(argv=None):
     env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
     sim, motion = env.sim, env.cfg.sim.motion
     n_steps = args.steps or motion.attempt_steps
-    if n_steps < 1:
-        raise SystemExit("--steps must be positive")
+    if not 1 <= n_steps <= motion.attempt_steps:
+        raise SystemExit(f"--steps must be in [1, {motion.attempt_steps}] (one attempt)")
 
     def one(key):
         k_scene, k_act = jax.random.split(key)
         p = env.sample_scene(k_scene)
         m = sim.scene_model(p)
         d = sim.initial_data(m, p)
-        sw, end = schedule.swipe_controls(sim.mapper.surface_height(p, jnp),
-                                          env.cfg.sim.geometry.pad_radius_m, p.pad_offset_m,
-                                          motion, jnp)
         action = env.cfg.grid.physical(
             env.cfg.grid.snap(jax.random.uniform(k_act, (4,), minval=-1, maxval=1), jnp), jnp)
-        ctrls = jnp.concatenate([schedule.settle_controls(motion, jnp), sw,
-                                 schedule.act_controls(end, action, motion, jnp)])[:n_steps]
+        ctrls = schedule.whole_attempt_controls(
+            sim.mapper.surface_height(p, jnp), env.cfg.sim.geometry.pad_radius_m,
+            p.pad_offset_m, action, motion, jnp)[:n_steps]
         d, _, drag = sim.rollout(m, d, ctrls)
         return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
 

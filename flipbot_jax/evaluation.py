@@ -167,7 +167,8 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
         return []
     from flipbot_jax.sim import SimConfig
 
-    n_dynamic = (sim_cfg or SimConfig()).geometry.n_sheets
+    sim_cfg = sim_cfg or SimConfig()
+    n_dynamic = sim_cfg.geometry.n_sheets
     per_job = batch * segments
     lane_ranges = np.array([r for job in jobs
                             for r in protocol_lanes(job[2], batch, segments, single_attempts,
@@ -232,9 +233,7 @@ def _mjx_physics(sim_cfg, n: int, pad_offset_std: float = _NOISE.pad_offset_std_
     import jax
 
     from flipbot_jax.env import EnvConfig, PaperStackEnv
-    from flipbot_jax.sim import SimConfig
 
-    sim_cfg = sim_cfg or SimConfig()
     key = (sim_cfg, n, pad_offset_std)
     if key not in _cache:
         # finished stacks are replaced from this distribution, but those lanes no longer count

@@ -136,3 +136,12 @@ def act_controls(swipe_end, action_values, cfg: MotionConfig, xp=np):
         xp.broadcast_to(flexed, (cfg.hold_steps, 3)),
     ]
     return xp.concatenate(parts, axis=0)
+
+
+def whole_attempt_controls(surface_z, pad_radius: float, offset, action_values,
+                           cfg: MotionConfig, xp=np):
+    """(attempt_steps, 3): settle, swipe and act in one sequence, for a surface height known
+    in advance (benchmarks step the same physics without the depth image in between)."""
+    swipe, end = swipe_controls(surface_z, pad_radius, offset, cfg, xp)
+    return xp.concatenate([settle_controls(cfg, xp), swipe,
+                           act_controls(end, action_values, cfg, xp)])

@@ -201,3 +201,13 @@ def test_swipe_schedule_dwell_and_ft_window():
         schedule.MotionConfig(ft_during_rub=True, ft_average_steps=61)
     with pytest.raises(ValueError, match="settle_steps"):
         schedule.MotionConfig(settle_steps=5)
+
+
+def test_whole_attempt_controls_are_settle_swipe_act():
+    cfg = schedule.MotionConfig(dwell_steps=3)
+    action = np.array([0.002, -0.001, 0.01, 1.0])
+    whole = schedule.whole_attempt_controls(0.01, 0.008, np.array([1e-4, -2e-4]), action, cfg)
+    swipe, end = schedule.swipe_controls(0.01, 0.008, np.array([1e-4, -2e-4]), cfg)
+    assert whole.shape == (cfg.attempt_steps, 3)
+    np.testing.assert_array_equal(whole, np.concatenate(
+        [schedule.settle_controls(cfg), swipe, schedule.act_controls(end, action, cfg)]))

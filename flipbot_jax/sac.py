@@ -117,6 +117,9 @@ class SAC:
         self.critic = networks.TwinCritic(cfg.hidden, cfg.latent, cfg.encoder)
         # Adam's moment scaling; the step size is applied from `LearnerState.hyper`
         self.opt = optax.scale_by_adam()
+        # one compiled program builds the whole state (eager flax init compiles every
+        # initialiser on its own: about 80 small programs)
+        self._initial_state = jax.jit(self._build_state, static_argnums=1)
 
     def features(self, depth, ft):
         if self.cfg.no_prop:
@@ -131,6 +134,10 @@ class SAC:
         return Hyper(**{k: jnp.float32(x) for k, x in v.items()})
 
     def init(self, key: jax.Array, buffer_size: int, hyper: Hyper | None = None) -> LearnerState:
+        """Fresh networks, optimisers, normaliser and an empty buffer of `buffer_size` rows."""
+        return self._initial_state(key, buffer_size, self.hyper() if hyper is None else hyper)
+
+    def _build_state(self, key: jax.Array, buffer_size: int, hyper: Hyper) -> LearnerState:
         k_a, k_c, k_s = jax.random.split(key, 3)
         f = jnp.zeros((1, 7))
         dep = jnp.zeros((1,) + self.depth_shape)
@@ -143,7 +150,7 @@ class SAC:
             actor_opt=self.opt.init(actor_params), critic_opt=self.opt.init(critic_params),
             temperature_opt=self.opt.init(log_t), normalizer=Normalizer.create(),
             buffer=ReplayBuffer.create(buffer_size, self.depth_shape), key=k_s,
-            gradient_steps=jnp.int32(0), hyper=hyper if hyper is not None else self.hyper())
+            gradient_steps=jnp.int32(0), hyper=hyper)
 
     # --- acting -------------------------------------------------------------------------
     def policy_output(self, actor_params, normalizer, depth, ft):

@@ -114,7 +114,7 @@ PRESETS = {
                        sac=SACConfig(batch_size=256)),
     # tests: a handful of attempts
     "tiny": TrainConfig(backend="c", num_envs=4, iterations=3, gradient_steps=2,
-                        learning_starts=4, buffer_size=64, checkpoint_every=2,
+                        learning_starts=4, buffer_size=64, checkpoint_every=2, eval_attempts=8,
                         sac=SACConfig(batch_size=8, hidden=(32, 32), latent=16)),
 }
 

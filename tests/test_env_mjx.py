@@ -12,6 +12,9 @@ from flipbot_jax import env as env_lib
 from flipbot_jax import papers, scene, schedule
 from flipbot_jax.sim import SimConfig
 
+# one worker compiles the MJX environment once for all these tests (pytest-xdist --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("mjx_env")
+
 SHORT = schedule.MotionConfig(settle_steps=20, descend_steps=20, inflate_steps=10, rub_steps=10,
                               sense_steps=10, ft_average_steps=5, move_steps=10, flex_steps=20,
                               hold_steps=10)

@@ -19,6 +19,10 @@ from flipbot_jax.sac import SAC, SACConfig
 from flipbot_jax.training import PRESETS
 
 
+# the exported policy is built once, in one worker (pytest-xdist --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("export")
+
+
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     cfg = PRESETS["tiny"]

@@ -120,7 +120,8 @@ def export_checkpoint(checkpoint_dir: Path, out_dir: Path) -> Path:
     meta, step = ckpt_lib.read_meta(checkpoint_dir)
     cfg = TrainConfig.from_dict(meta["config"])
     trainer = Trainer(cfg)
-    template = trainer.sac.init(jax.random.PRNGKey(0), cfg.buffer_size)
+    # shapes only: restoring needs no fresh networks or an allocated replay buffer
+    template = jax.eval_shape(lambda k: trainer.sac.init(k, cfg.buffer_size), jax.random.PRNGKey(0))
     mgr = ckpt_lib.manager(Path(checkpoint_dir), cfg.keep_checkpoints)
     import orbax.checkpoint as ocp
 

@@ -10,8 +10,9 @@ os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false")
 # Many tests build a fresh trainer of the same tiny config, in this process or in a train.py
 # subprocess, and so compile the same programs again. A compilation cache that lives only for
 # this test session compiles each program once; every test still runs all it runs. Each
-# pytest-xdist worker (and the subprocesses it starts) gets a folder of its own, so no two
-# processes write one cache entry at once. A cache the caller set up is left alone.
+# pytest-xdist worker gets a folder of its own, shared with the train.py processes its tests
+# start (JAX reads an entry it cannot load as a miss and compiles). A cache the caller set up
+# is left alone.
 _base = os.environ.get("FLIPBOT_JAX_TEST_XLA_CACHE")
 if _base is None and "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     _base = tempfile.mkdtemp(prefix="flipbot_jax_test_xla_cache_")

@@ -120,8 +120,13 @@ def export_checkpoint(checkpoint_dir: Path, out_dir: Path) -> Path:
     meta, step = ckpt_lib.read_meta(checkpoint_dir)
     cfg = TrainConfig.from_dict(meta["config"])
     trainer = Trainer(cfg)
-    # shapes only: restoring needs no fresh networks or an allocated replay buffer
-    template = jax.eval_shape(lambda k: trainer.sac.init(k, cfg.buffer_size), jax.random.PRNGKey(0))
+    # shapes only: restoring needs no fresh networks or an allocated replay buffer. Each leaf
+    # names this process's device: without one, orbax would place it on the devices the run
+    # was saved from, which a GPU-trained run's checkpoint does not have on a CPU (or the other
+    # way round).
+    shapes = jax.eval_shape(lambda k: trainer.sac.init(k, cfg.buffer_size), jax.random.PRNGKey(0))
+    here = jax.sharding.SingleDeviceSharding(jax.devices()[0])
+    template = jax.tree.map(lambda s: jax.ShapeDtypeStruct(s.shape, s.dtype, sharding=here), shapes)
     mgr = ckpt_lib.manager(Path(checkpoint_dir), cfg.keep_checkpoints)
     import orbax.checkpoint as ocp
 

@@ -189,3 +189,32 @@ def test_manifest_says_how_the_ft_was_read(exported, tmp_path):
     manifest = json.loads((tmp_path / "variant" / "manifest.json").read_text())
     assert manifest["observation"]["ft"]["reading"] == "mean of 30 readings (30 ms) centred on the rub"
     assert manifest["trained_with"]["config"]["physics_variant"] == "ft_contact"
+
+
+SAVE_ON_SECOND_DEVICE = """
+import sys
+from pathlib import Path
+import jax
+from flipbot_jax import checkpoint as ckpt_lib
+from flipbot_jax.training import PRESETS, Trainer
+
+cfg = PRESETS["tiny"]
+trainer = Trainer(cfg)
+learner, env_state = trainer.init(jax.random.PRNGKey(0))
+learner = jax.device_put(learner, jax.devices()[1])   # as a run on another machine's device
+ckpt_lib.save(ckpt_lib.manager(Path(sys.argv[1]), 2), 1, learner, env_state, cfg, {})
+"""
+
+
+def test_checkpoint_from_other_devices_exports_here(tmp_path):
+    # A checkpoint names the devices its arrays were saved from; restoring without naming this
+    # process's device fails where those do not exist (a GPU run's checkpoint on a CPU).
+    import os
+
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2",
+               JAX_PLATFORMS="cpu")
+    subprocess.run([sys.executable, "-c", SAVE_ON_SECOND_DEVICE, str(tmp_path / "checkpoints")],
+                   env=env, check=True, capture_output=True)
+    assert len(jax.devices()) == 1
+    out = export_lib.export_checkpoint(tmp_path / "checkpoints", tmp_path / "policy")
+    assert (out / "weights.npz").exists()

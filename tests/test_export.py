@@ -3,6 +3,7 @@
 import hashlib
 import io
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -196,6 +197,7 @@ import sys
 from pathlib import Path
 import jax
 from flipbot_jax import checkpoint as ckpt_lib
+from flipbot_jax import export as export_lib
 from flipbot_jax.training import PRESETS, Trainer
 
 cfg = PRESETS["tiny"]
@@ -203,18 +205,20 @@ trainer = Trainer(cfg)
 learner, env_state = trainer.init(jax.random.PRNGKey(0))
 learner = jax.device_put(learner, jax.devices()[1])   # as a run on another machine's device
 ckpt_lib.save(ckpt_lib.manager(Path(sys.argv[1]), 2), 1, learner, env_state, cfg, {})
+export_lib.export_policy(trainer.sac, learner, cfg, Path(sys.argv[2]))   # from memory
 """
 
 
 def test_checkpoint_from_other_devices_exports_here(tmp_path):
     # A checkpoint names the devices its arrays were saved from; restoring without naming this
     # process's device fails where those do not exist (a GPU run's checkpoint on a CPU).
-    import os
-
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2",
                JAX_PLATFORMS="cpu")
-    subprocess.run([sys.executable, "-c", SAVE_ON_SECOND_DEVICE, str(tmp_path / "checkpoints")],
-                   env=env, check=True, capture_output=True)
+    subprocess.run([sys.executable, "-c", SAVE_ON_SECOND_DEVICE, str(tmp_path / "checkpoints"),
+                    str(tmp_path / "from_memory")], env=env, check=True, capture_output=True)
     assert len(jax.devices()) == 1
     out = export_lib.export_checkpoint(tmp_path / "checkpoints", tmp_path / "policy")
-    assert (out / "weights.npz").exists()
+    restored, direct = np.load(out / "weights.npz"), np.load(tmp_path / "from_memory" / "weights.npz")
+    assert sorted(restored.files) == sorted(direct.files)
+    for name in direct.files:
+        np.testing.assert_array_equal(restored[name], direct[name], err_msg=name)

@@ -212,8 +212,8 @@ export_lib.export_policy(trainer.sac, learner, cfg, Path(sys.argv[2]))   # from 
 def test_checkpoint_from_other_devices_exports_here(tmp_path):
     # A checkpoint names the devices its arrays were saved from; restoring without naming this
     # process's device fails where those do not exist (a GPU run's checkpoint on a CPU).
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2",
-               JAX_PLATFORMS="cpu")
+    flags = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
+    env = dict(os.environ, XLA_FLAGS=flags.strip(), JAX_PLATFORMS="cpu")   # the suite's flags kept
     subprocess.run([sys.executable, "-c", SAVE_ON_SECOND_DEVICE, str(tmp_path / "checkpoints"),
                     str(tmp_path / "from_memory")], env=env, check=True, capture_output=True)
     assert len(jax.devices()) == 1

@@ -17,6 +17,10 @@ from flipbot_jax import checkpoint as ckpt_lib
 from flipbot_jax import sweep, training
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# the sweep and training tests build the same tiny programs: one worker compiles them once
+# (pytest-xdist --dist loadgroup; the suite's compilation cache is one per worker)
+pytestmark = pytest.mark.xdist_group("tiny_training")
 SWEEP_TOML = """
 preset = "tiny"
 seeds = [0, 1]
@@ -73,8 +77,11 @@ def leaves_close(a, b, atol):
 
 
 def test_member_equals_training_it_alone(tmp_path):
-    spec = sweep.load_sweep(write(tmp_path, SWEEP_TOML + '"scenes.property_noise" = [0.5, 1.0]\n'))
+    # four members like SWEEP_TOML's (the same compiled programs), one seed, two traced grids
+    text = SWEEP_TOML.replace("seeds = [0, 1]", "seeds = [1]") + '"scenes.property_noise" = [0.5, 1.0]\n'
+    spec = sweep.load_sweep(write(tmp_path, text))
     (group,) = spec.groups()
+    assert len(group) == 4
     runner = sweep.GroupRunner(group)
     learners, failed = sweep.train_group(runner)
     assert not failed.any()
@@ -124,26 +131,25 @@ def metrics_table(path):
     return np.array([[float(v) for k, v in r.items() if k != "wall_s"] for r in rows])
 
 
-def test_sweep_outputs_and_two_devices_match_one(tmp_path):
-    spec_path = write(tmp_path, SWEEP_TOML)
-    one = tmp_path / "one"
-    rows = sweep.run_sweep(sweep.load_sweep(spec_path), one, progress=False)
+@pytest.fixture(scope="module")
+def one_device_sweep(tmp_path_factory):
+    """SWEEP_TOML run once on this process's one device: (sweep file, output folder)."""
+    tmp = tmp_path_factory.mktemp("one_device")
+    spec_path = write(tmp, SWEEP_TOML)
+    rows = sweep.run_sweep(sweep.load_sweep(spec_path), tmp / "one", progress=False)
     assert len(rows) == 4
+    return spec_path, tmp / "one"
+
+
+def test_sweep_writes_its_outputs(one_device_sweep):
+    _, one = one_device_sweep
     for name in ("sweep_results.csv", "sweep_results.md", "sweep_curves.png", "sweep_metrics.csv",
                  "best/export/weights.npz", "best/config.json"):
         assert (one / name).exists(), name
     ckpt_lib.read_meta(one / "best" / "checkpoints")
     md = (one / "sweep_results.md").read_text()
     assert "sac.learning_rate=0.001" in md and "±" in md
-
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
-    two = tmp_path / "two"
-    res = run_train(["--sweep", str(spec_path), "--out", str(two)], env=env)
-    assert res.returncode == 0, res.stderr[-3000:]
-    assert json.loads((two / "sweep.json").read_text())["devices"] == 2
-    np.testing.assert_allclose(metrics_table(two / "sweep_metrics.csv"),
-                               metrics_table(one / "sweep_metrics.csv"), atol=1e-5, rtol=0)
-
+    assert json.loads((one / "sweep.json").read_text())["devices"] == 1
 
 TWO_GROUPS_TOML = """
 preset = "tiny"
@@ -200,19 +206,25 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_two_processes_join_with_jax_distributed(tmp_path):
-    spec_path = write(tmp_path, SWEEP_TOML)
+def test_two_processes_of_two_devices_match_one_device(one_device_sweep, tmp_path):
+    """jax.distributed: two processes with two devices each train the four members one per
+    device, and every member's metrics equal those of the one-device run."""
+    spec_path, one = one_device_sweep
     out = tmp_path / "dist"
     addr = f"localhost:{free_port()}"
+    flags = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
     procs = [subprocess.Popen(
         [sys.executable, str(ROOT / "train.py"), "--sweep", str(spec_path), "--out", str(out),
          "--no-progress", "--coordinator", addr, "--num-processes", "2", "--process-id", str(i)],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+        cwd=ROOT, env=dict(os.environ, XLA_FLAGS=flags.strip()),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
     outs = [p.communicate(timeout=600) for p in procs]
     for p, (_, err) in zip(procs, outs):
         assert p.returncode == 0, err[-3000:]
     summary = json.loads((out / "sweep.json").read_text())
-    assert summary["processes"] == 2 and summary["members"] == 4
+    assert (summary["processes"], summary["devices"], summary["members"]) == (2, 4, 4)
     assert len(metrics_table(out / "sweep_metrics.csv")) == 4 * 3   # written once
     reports = ['"members": 4' in o for o, _ in outs]
     assert reports == [True, False]                                 # only process 0 reports
+    np.testing.assert_allclose(metrics_table(out / "sweep_metrics.csv"),
+                               metrics_table(one / "sweep_metrics.csv"), atol=1e-5, rtol=0)

@@ -12,6 +12,9 @@ from flipbot_jax.training import PRESETS, TrainConfig, with_overrides
 
 TINY = PRESETS["tiny"]
 
+# with the sweep tests, in one worker: they compile the same tiny programs (test_sweep.py)
+pytestmark = pytest.mark.xdist_group("tiny_training")
+
 
 @pytest.mark.parametrize("overrides, field", [
     ({"num_envz": 3}, "num_envz"), ({"sac.lr": 1e-3}, "sac.lr"),

@@ -78,7 +78,8 @@ def leaves_close(a, b, atol):
 
 def test_member_equals_training_it_alone(tmp_path):
     # four members like SWEEP_TOML's (the same compiled programs), one seed, two traced grids
-    text = SWEEP_TOML.replace("seeds = [0, 1]", "seeds = [1]") + '"scenes.property_noise" = [0.5, 1.0]\n'
+    text = (SWEEP_TOML.replace("seeds = [0, 1]", "seeds = [1]")
+            + '"scenes.property_noise" = [0.5, 1.0]\n')
     spec = sweep.load_sweep(write(tmp_path, text))
     (group,) = spec.groups()
     assert len(group) == 4
@@ -150,6 +151,7 @@ def test_sweep_writes_its_outputs(one_device_sweep):
     md = (one / "sweep_results.md").read_text()
     assert "sac.learning_rate=0.001" in md and "±" in md
     assert json.loads((one / "sweep.json").read_text())["devices"] == 1
+
 
 TWO_GROUPS_TOML = """
 preset = "tiny"

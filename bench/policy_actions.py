@@ -15,8 +15,7 @@ import argparse
 import json
 import os
 import sys
-
-import numpy as np
+from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -42,19 +41,14 @@ def parse_args(argv=None):
 
 
 def load_policy(folder: str):
-    import importlib.util
+    """The exported module's Policy, loaded as the robot loads it (examples/robot_loop.py)."""
+    from examples.robot_loop import load_policy as robot_load_policy
 
-    path = os.path.join(folder, "flipbot_policy.py")
-    if not os.path.isfile(path):
+    if not os.path.isfile(os.path.join(folder, "flipbot_policy.py")):
         raise ValueError(f"--export {folder}: no flipbot_policy.py there")
-    name = f"flipbot_policy_{len(sys.modules)}"          # one module per export folder
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
     try:
-        return module.Policy.load(folder)
-    except module.PolicyError as err:
+        return robot_load_policy(Path(folder))
+    except ValueError as err:          # the module's PolicyError is a ValueError
         raise ValueError(f"--export {folder}: {err}") from None
 
 
@@ -78,7 +72,7 @@ def main(argv=None) -> int:
     state = env.reset_to(scene.stack_scenes(scenes), jax.random.PRNGKey(args.seed))
     rows = []
     for i, ((paper, tilt, page), sc) in enumerate(zip(specs, scenes)):
-        height_mm = float(max(int(sc.n_pages) - page, 1) * paper.thickness_mm)
+        height_mm = (int(sc.n_pages) - page) * paper.thickness_mm   # this page and those below
         for folder, policy in policies.items():
             a = policy.act(state.obs["depth"][i], state.obs["ft"][i])
             rows.append(dict(export=folder, paper=paper.name, tilt=tilt, page=page,

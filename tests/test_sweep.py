@@ -121,9 +121,9 @@ def test_failed_member_is_isolated(tmp_path):
         leaves_close(runner.member_state(broken, i), runner.member_state(clean, i), atol=0)
 
 
-def run_train(args, env=None, timeout=600):
+def run_train(args, timeout=600):
     return subprocess.run([sys.executable, str(ROOT / "train.py"), *args, "--no-progress"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+                          cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 
 def metrics_table(path):

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
-#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape
+#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape compile
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads), each book or box as $SEGMENTS page ranges
 # side by side (default 6).
@@ -31,6 +31,7 @@ for job in "$@"; do case $job in
   throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
   throughput_16k) run throughput_16k 200 bench/env_throughput.py --json --batch 16384 --iters 1 ;;
   scaling) run scaling 240 bench/physics_scaling.py --json --batches 4096,16384,32768 --repeats 1 ;;
+  compile) run compile 200 bench/compile_time.py --json --batch 1024 --motion default ;;
   landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
   *) echo "unknown job $job" >> "$log" ;;
 esac; done

@@ -6,12 +6,10 @@ Saves are atomic (orbax writes to a temporary directory and renames it when comp
 
 from __future__ import annotations
 
-import dataclasses
 from importlib import metadata
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 

@@ -37,7 +37,7 @@ class SACConfig:
         if not (self.learning_rate > 0 and self.learning_rate < 1):
             raise ValueError(f"sac field 'learning_rate' must be in (0, 1), got {self.learning_rate}")
         if not isinstance(self.batch_size, int) or self.batch_size < 1:
-            raise ValueError(f"sac field 'batch_size' must be a positive integer")
+            raise ValueError("sac field 'batch_size' must be a positive integer")
         if self.encoder not in networks.ENCODERS:
             raise ValueError(f"sac field 'encoder' must be one of {networks.ENCODERS}")
         if not self.hidden or any((not isinstance(h, int)) or h < 1 for h in self.hidden):

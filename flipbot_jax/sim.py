@@ -10,7 +10,6 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 import mujoco
-import numpy as np
 from mujoco import mjx
 
 from flipbot_jax import cpu_linalg
@@ -94,11 +93,16 @@ class Simulator:
         return m.replace(opt=m.opt.replace(gravity=gravity), **fields)
 
     def initial_data(self, m: mjx.Model, p: SceneParams) -> mjx.Data:
+        """The gripper hovering over the stack at rest, ready for `mjx.step`.
+
+        Only the state (qpos, qvel, ctrl, warm start) is set: `mjx.step` computes the rest
+        from it before it integrates, so an `mjx.forward` here would change nothing and
+        compile the collision and constraint pipeline once more.
+        """
         d = mjx.make_data(m)
         qpos = d.qpos.at[self.wrist_qpos:self.wrist_qpos + 3].set(
             schedule.hover_pose(self.cfg.motion, jnp))
-        d = d.replace(qpos=qpos, ctrl=schedule.hover_pose(self.cfg.motion, jnp))
-        return mjx.forward(m, d)
+        return d.replace(qpos=qpos, ctrl=schedule.hover_pose(self.cfg.motion, jnp))
 
     # --- rollouts --------------------------------------------------------------------------
     def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array):

@@ -5,7 +5,7 @@
 3. the gripper descends to the surface estimated from depth plus a tolerance, the finger is
    pressurised and presses into the stack, rubs a few millimetres towards the spine, settles;
 4. the six F/T channels (N, N*m, sensor frame) are averaged over the last readings.
-Every phase is a fixed-length `lax.scan`; the function is jitted (and vmapped) by its caller.
+The swipe is one fixed-length `lax.scan`; the function is jitted (and vmapped) by its caller.
 """
 
 from __future__ import annotations
@@ -38,19 +38,42 @@ class SwipeResult:
 
 
 def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> SwipeResult:
-    """Settle, look, touch, rub, sense. Noise comes from `key`; nothing is NaN on return."""
+    """Settle, look, touch, rub, sense. Noise comes from `key`; nothing is NaN on return.
+
+    The whole swipe is one `lax.scan` over its physics steps, so a program that holds it
+    compiles the MJX step once: the depth crop is taken, and the touch planned from it, inside
+    the scan at the first step after the settle (a conditional on the step index, which is the
+    same for every environment of a batch, so the ray cast runs once and not on every step).
+    """
     motion, cam = sim.cfg.motion, sim.cfg.camera
     key_depth, key_ft = jax.random.split(key)
+    settle = schedule.settle_controls(motion, jnp)
+    n_settle, n_swipe = motion.settle_steps, motion.swipe_steps
+
+    def look(d):
+        """The depth crop of the settled stack, and the swipe planned from its surface."""
+        depth = sim.depth_image(m, d)
+        depth = depth + p.depth_noise_std_m * jax.random.normal(key_depth, depth.shape)
+        surface = depth_lib.surface_estimate(depth, cam, jnp)
+        ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
+                                                  p.pad_offset_m, motion, jnp)
+        return depth, ctrls, end_pose
+
+    def body(carry, t):
+        d, plan = carry
+        plan = jax.lax.cond(t == n_settle, look, lambda _: plan, d)
+        ctrl = jnp.where(t < n_settle, settle[jnp.minimum(t, n_settle - 1)],
+                         plan[1][jnp.clip(t - n_settle, 0, n_swipe - 1)])
+        d = mjx.step(m, d.replace(ctrl=ctrl))
+        return (d, plan), d.sensordata[:6]
+
     d = sim.initial_data(m, p)
-    d, ft_free, _ = sim.rollout(m, d, schedule.settle_controls(motion, jnp))
+    unplanned = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), jax.eval_shape(look, d))
+    with jax.named_scope("physics_rollout"):
+        (d, (depth, _, end_pose)), readings = jax.lax.scan(
+            body, (d, unplanned), jnp.arange(n_settle + n_swipe))
+    ft_free, ft = readings[:n_settle], readings[n_settle:]
 
-    depth = sim.depth_image(m, d)
-    depth = depth + p.depth_noise_std_m * jax.random.normal(key_depth, depth.shape)
-    surface = depth_lib.surface_estimate(depth, cam, jnp)
-
-    ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
-                                              p.pad_offset_m, motion, jnp)
-    d, ft, _ = sim.rollout(m, d, ctrls)
     start, stop = motion.ft_window()
     ft = ft[start:stop].mean(axis=0)
     if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed

@@ -1,8 +1,6 @@
 """The MJX environment on the CPU, with short phases: shapes, one program for all scenes,
 identical inputs give identical outcomes, divergence is caught, MJX agrees with C MuJoCo."""
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -61,7 +59,8 @@ def test_reset_step_shapes_and_one_program_for_all_scenes(env, compiled):
     assert int(ia.sheets_moved[0]) == int(ia.sheets_moved[3])
     # the depth crop sees the stack top where the scene puts it
     c = env.cfg.sim.camera
-    surf = [env.sim.mapper.surface_height(jax.tree.map(lambda x: np.asarray(x)[i], a)) for i in range(4)]
+    surf = [env.sim.mapper.surface_height(jax.tree.map(lambda x: np.asarray(x)[i], a))
+            for i in range(4)]
     centre = np.median(np.asarray(sa.swipe.obs.depth)[:, 26:34, 22:30], axis=(1, 2))
     np.testing.assert_allclose(centre, c.height_m - np.array(surf), atol=1.5e-3)
 
@@ -79,36 +78,37 @@ def test_diverged_env_is_caught_and_reset(env, compiled):
     assert np.isfinite(np.asarray(nxt.swipe.data.qpos)).all()
 
 
-def test_mjx_matches_c_mujoco_on_a_short_rollout(env):
-    """Same MJCF and scene, settle + swipe (90 steps): sheet and finger positions agree."""
+def test_mjx_matches_c_mujoco_on_the_swipe(env, compiled):
+    """The same MJCF, scenes and swipe (settle, look, touch, rub, sense: 90 steps) in MJX
+    (float32) and in C MuJoCo (float64), each planning its touch from its own depth crop:
+    depth within 0.2 mm, slides within 0.2 mm, hinges within 0.02 rad, F/T fx and fz within
+    0.02 N. The single scene's parked sheets are left out: they never count."""
+    import mujoco
+
     from flipbot_jax.cmujoco import CSimulator
 
-    p = scene.nominal_scene("book", papers.PRINTER, 30.0)
+    reset_to, _ = compiled
+    specs = [("book", "printer", 30.0), ("box", "coated", 0.0), ("single", "plastic", 60.0),
+             ("book", "plastic", 45.0)]
+    s = reset_to(fixed_scenes(specs), jax.random.PRNGKey(3))
     csim = CSimulator(env.cfg.sim)
-    m_c = csim.scene_model(p)
-    sim = env.sim
-
-    @jax.jit
-    def mjx_run(p):
-        m = sim.scene_model(p)
-        d = sim.initial_data(m, p)
-        ctrl = jnp.concatenate([schedule.settle_controls(SHORT, jnp),
-                                schedule.swipe_controls(csim.mapper.surface_height(p, jnp), 0.008,
-                                                        jnp.zeros(2), SHORT, jnp)[0]])
-        d, ft, _ = sim.rollout(m, d, ctrl)
-        return d.qpos, ft
-
-    qpos_mjx, ft_mjx = mjx_run(jax.tree.map(jnp.asarray, p))
-    ctrl = np.concatenate([schedule.settle_controls(SHORT),
-                           schedule.swipe_controls(csim.mapper.surface_height(p), 0.008,
-                                                   np.zeros(2), SHORT)[0]])
-    traj, sens = csim.rollout([m_c], csim.initial_state(m_c)[None], ctrl[None])
-    qpos_c = traj[0, -1, 1:1 + m_c.nq]
-    slide = np.array([m_c.jnt_type[m_c.dof_jntid[i]] == 2 for i in range(m_c.nv)])
-    err = np.abs(np.asarray(qpos_mjx) - qpos_c)
-    assert err[slide].max() < 2e-4, err[slide].max()      # metres (slides)
-    assert err[~slide].max() < 2e-2, err[~slide].max()    # radians (hinges)
-    np.testing.assert_allclose(np.asarray(ft_mjx)[-1, [0, 2]], sens[0, -1, [0, 2]], atol=0.02)
+    scene_list = [scene.nominal_scene(sc, papers.BUILTIN_PAPERS[p], t) for sc, p, t in specs]
+    models, states, obs, _, diverged = csim.swipe(scene_list, np.random.default_rng(0))
+    assert not diverged.any() and not np.asarray(s.swipe.diverged).any()
+    m = models[0]
+    assert m.nq == m.njnt == m.nv   # one qpos per joint: slides and hinges
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)]
+    slide = np.array([m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE for j in range(m.njnt)])
+    err = np.abs(np.asarray(s.swipe.data.qpos) - states[:, 1:1 + m.nq])
+    for i, p in enumerate(scene_list):
+        present = csim.mapper.present_sheets(p)
+        counted = np.array([not n.startswith("sheet") or bool(present[int(n[5:].split("_")[0])])
+                            for n in names])
+        assert err[i, slide & counted].max() < 2e-4, (specs[i], err[i, slide & counted].max())
+        assert err[i, ~slide & counted].max() < 2e-2, (specs[i], err[i, ~slide & counted].max())
+    np.testing.assert_allclose(np.asarray(s.swipe.obs.depth), obs["depth"], atol=2e-4)
+    np.testing.assert_allclose(np.asarray(s.swipe.obs.ft)[:, [0, 2]], obs["ft"][:, [0, 2]],
+                               atol=0.02)
 
 
 def test_mjx_env_state_checkpoint_roundtrip(env, compiled, tmp_path):

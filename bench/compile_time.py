@@ -1,0 +1,71 @@
+"""Tracing and XLA compilation time of the MJX environment's reset and step.
+
+    python bench/compile_time.py --json [--batch 4] [--motion short|default]
+
+Prints one JSON line: device, batch, motion, and for `reset` (settle + swipe) and `step`
+(attempt + the next swipe) the seconds to trace and lower (`trace_s`) and to compile
+(`compile_s`). `--motion short` is the phase lengths of the environment tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+SHORT_MOTION = dict(settle_steps=20, descend_steps=20, inflate_steps=10, rub_steps=10,
+                    sense_steps=10, ft_average_steps=5, move_steps=10, flex_steps=20,
+                    hold_steps=10)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--batch", type=int, default=4)
+    ap.add_argument("--motion", choices=("short", "default"), default="short")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    if args.batch < 1:
+        ap.error("--batch must be a positive integer")
+
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+
+    from flipbot_jax import env as env_lib
+    from flipbot_jax import schedule
+    from flipbot_jax.sim import SimConfig
+
+    motion = (schedule.MotionConfig(**SHORT_MOTION) if args.motion == "short"
+              else schedule.MotionConfig())
+    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=dataclasses.replace(SimConfig(),
+                                                                          motion=motion)))
+    key = jax.random.PRNGKey(0)
+    out = {"device": str(jax.devices()[0].device_kind), "batch": args.batch,
+           "motion": args.motion}
+
+    def timed(name, fn, *fn_args):
+        t0 = time.perf_counter()
+        lowered = jax.jit(fn).lower(*fn_args)
+        t1 = time.perf_counter()
+        compiled = lowered.compile()
+        t2 = time.perf_counter()
+        out[f"{name}_trace_s"], out[f"{name}_compile_s"] = t1 - t0, t2 - t1
+        print(f"{name}: trace {t1 - t0:.1f} s, compile {t2 - t1:.1f} s", file=sys.stderr,
+              flush=True)
+        return compiled
+
+    reset = timed("reset", lambda k: env.batch_reset(k, args.batch), key)
+    state = jax.block_until_ready(reset(key))
+    actions = jnp.zeros((args.batch, 4))
+    timed("step", env.batch_step, state, actions)
+    out["total_s"] = sum(v for k, v in out.items() if k.endswith(("_trace_s", "_compile_s")))
+    print(json.dumps(out) if args.json else json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -4,7 +4,8 @@ One step is one attempt: the action is executed from the post-swipe state of the
 page, sheets are counted from the simulated state, the stack advances (pages flipped, sheets
 taken out), and the swipe of the next attempt produces the next observation. A book or box
 that is done (fewer sheets left than the dynamic top layers) is replaced by a fresh one.
-`vmap` is applied here, in `batch_reset` / `batch_step`, and nowhere else.
+`vmap` is applied here, in the `batch_*` methods, and nowhere else. `advance` is `reset_to`
+and `step` in one function, so that a caller that needs both compiles the swipe once.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from flax import struct
 
 from flipbot_jax import actions as actions_lib
+from flipbot_jax import outcome
 from flipbot_jax.attempt import attempt
 from flipbot_jax.papers import Paper, load_paper
 from flipbot_jax.scene import (DEFAULT_PAGES, PAPER_NUMERIC, SceneParams, paper_std,
@@ -155,11 +157,8 @@ class PaperStackEnv:
     # --- reset / step -------------------------------------------------------------------
     def reset_to(self, scene: SceneParams, key: jax.Array) -> EnvState:
         """Start at a given scene: settle and swipe."""
-        k_swipe, k_next = jax.random.split(key)
-        sw = swipe(self.sim, self.sim.scene_model(scene), scene, k_swipe)
-        zero = jnp.int32(0)
-        return EnvState(scene=scene, swipe=sw, key=k_next, attempts=zero, successes=zero,
-                        diverged=sw.diverged.astype(jnp.int32), stacks_done=zero)
+        k_swipe, k_carry = jax.random.split(key)
+        return self._swiped(scene, k_swipe, k_carry, self._no_counts(scene))
 
     def reset(self, key: jax.Array, property_noise=None) -> EnvState:
         k_scene, k_rest = jax.random.split(key)
@@ -168,6 +167,52 @@ class PaperStackEnv:
     def step(self, state: EnvState, action: jax.Array,
              property_noise=None) -> tuple[EnvState, StepInfo]:
         """One attempt with action in [-1, 1]^4, then the swipe of the next attempt."""
+        out, nxt, done, k_swipe, k_carry = self._attempt(state, action, property_noise)
+        counts = (state.attempts + 1, state.successes + out.reward.astype(jnp.int32),
+                  state.diverged + out.diverged.astype(jnp.int32),
+                  state.stacks_done + done.astype(jnp.int32))
+        return self._swiped(nxt, k_swipe, k_carry, counts), self._info(state, out, done)
+
+    def advance(self, state: EnvState, action: jax.Array, restart,
+                property_noise=None) -> tuple[EnvState, StepInfo]:
+        """`step`, or, where the traced bool `restart` is true, `reset_to(state.scene,
+        state.key)`: one compiled program for both (`batch_advance` shares `restart` over the
+        batch, so the attempt is a real conditional, skipped on a restart). The swipe comes
+        after the branch and is compiled once; with `reset_to` and `step` jitted apart it is
+        compiled in each. `unswiped` gives the state to restart from; a restart's info says
+        no attempt: mode 'none', nothing moved, no reward."""
+        attempted = jax.eval_shape(lambda: self._attempt(state, action, property_noise))
+
+        def restart_here():
+            k_swipe, k_carry = jax.random.split(state.key)
+            like = lambda x, s: jnp.broadcast_to(jnp.asarray(x, s.dtype), s.shape)
+            none = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), attempted[0])
+            none = none.replace(mode=jnp.asarray(outcome.NONE, none.mode.dtype))  # not SUCCESS
+            return jax.tree.map(like, (none, state.scene, False, k_swipe, k_carry), attempted)
+
+        out, nxt, done, k_swipe, k_carry = jax.lax.cond(
+            restart, restart_here, lambda: self._attempt(state, action, property_noise))
+        kept = lambda count: jnp.where(restart, 0, count)
+        counts = (kept(state.attempts + 1), kept(state.successes) + out.reward.astype(jnp.int32),
+                  kept(state.diverged) + out.diverged.astype(jnp.int32),
+                  kept(state.stacks_done) + done.astype(jnp.int32))
+        return self._swiped(nxt, k_swipe, k_carry, counts), self._info(state, out, done)
+
+    def unswiped(self, scene: SceneParams, key: jax.Array) -> EnvState:
+        """A state at `scene` whose swipe has not run: `advance(state, any action, True)`
+        runs it. Its physics is the scene at rest, its observation zeros; nothing is stepped."""
+        res = self.cfg.sim.camera.resolution
+        sw = SwipeResult(
+            data=self.sim.initial_data(self.sim.scene_model(scene), scene),
+            obs=Observation(depth=jnp.zeros((res, res), jnp.float32),
+                            ft=jnp.zeros(6, jnp.float32)),
+            end_pose=jnp.zeros(3, jnp.float32), diverged=jnp.bool_(False))
+        zero = jnp.int32(0)
+        return EnvState(scene=scene, swipe=sw, key=key, attempts=zero, successes=zero,
+                        diverged=zero, stacks_done=zero)
+
+    def _attempt(self, state: EnvState, action, property_noise):
+        """The attempt from the post-swipe state, and the scene it leaves for the next one."""
         grid = self.cfg.grid
         action_si = grid.physical(grid.snap(action, jnp), jnp)
         scene, sw = state.scene, state.swipe
@@ -175,18 +220,26 @@ class PaperStackEnv:
                       action_si, sw.diverged)
         k_next, k_swipe, k_carry = jax.random.split(state.key, 3)
         nxt, done = self.next_scene(scene, out.sheets_moved, k_next, property_noise)
-        new_sw = swipe(self.sim, self.sim.scene_model(nxt), nxt, k_swipe)
-        reward = out.reward
-        info = StepInfo(reward=reward, sheets_moved=out.sheets_moved, mode=out.mode,
+        return out, nxt, done, k_swipe, k_carry
+
+    @staticmethod
+    def _no_counts(scene):
+        zero = jnp.int32(0)
+        return zero, zero, zero, zero
+
+    def _swiped(self, scene: SceneParams, k_swipe, k_carry, counts) -> EnvState:
+        """Swipe `scene`; counts = (attempts, successes, diverged, stacks done) before it."""
+        sw = swipe(self.sim, self.sim.scene_model(scene), scene, k_swipe)
+        attempts, successes, diverged, stacks_done = counts
+        return EnvState(scene=scene, swipe=sw, key=k_carry, attempts=attempts,
+                        successes=successes, diverged=diverged + sw.diverged.astype(jnp.int32),
+                        stacks_done=stacks_done)
+
+    @staticmethod
+    def _info(state: EnvState, out, done) -> StepInfo:
+        return StepInfo(reward=out.reward, sheets_moved=out.sheets_moved, mode=out.mode,
                         diverged=out.diverged, duration_s=out.duration_s, stack_done=done,
-                        page=scene.page, scenario=scene.scenario)
-        new_state = EnvState(
-            scene=nxt, swipe=new_sw, key=k_carry, attempts=state.attempts + 1,
-            successes=state.successes + reward.astype(jnp.int32),
-            diverged=state.diverged + new_sw.diverged.astype(jnp.int32)
-            + out.diverged.astype(jnp.int32),
-            stacks_done=state.stacks_done + done.astype(jnp.int32))
-        return new_state, info
+                        page=state.scene.page, scenario=state.scene.scenario)
 
     def observe(self, state: EnvState) -> Observation:
         return state.swipe.obs
@@ -203,3 +256,27 @@ class PaperStackEnv:
     def batch_step(self, state: EnvState, action: jax.Array,
                    property_noise=None) -> tuple[EnvState, StepInfo]:
         return jax.vmap(lambda s, a: self.step(s, a, property_noise))(state, action)
+
+    def batch_advance(self, state: EnvState, action: jax.Array, restart,
+                      property_noise=None) -> tuple[EnvState, StepInfo]:
+        return jax.vmap(lambda s, a: self.advance(s, a, restart, property_noise))(state, action)
+
+    def batch_unswiped(self, scenes: SceneParams, key: jax.Array) -> EnvState:
+        n = jax.tree.leaves(scenes)[0].shape[0]
+        return jax.vmap(self.unswiped)(scenes, jax.random.split(key, n))
+
+
+def jitted_reset_and_step(env: PaperStackEnv):
+    """Batch `reset_to(scenes, key)` and `step(state, action)` sharing one compiled program,
+    `batch_advance` (returned third): the swipe is compiled once instead of in each of two."""
+    advance = jax.jit(env.batch_advance)
+    unswiped = jax.jit(env.batch_unswiped)
+
+    def reset_to(scenes: SceneParams, key: jax.Array) -> EnvState:
+        n = jax.tree.leaves(scenes)[0].shape[0]
+        return advance(unswiped(scenes, key), jnp.zeros((n, 4), jnp.float32), True)[0]
+
+    def step(state: EnvState, action) -> tuple[EnvState, StepInfo]:
+        return advance(state, action, False)
+
+    return reset_to, step, advance

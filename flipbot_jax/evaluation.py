@@ -228,16 +228,15 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
 def _mjx_physics(sim_cfg, n: int, pad_offset_std: float = _NOISE.pad_offset_std_m,
                  _cache: dict = {}):
     """Compiled batch reset / step of the MJX env for n lanes (scenes are traced: one compiled
-    pair per lane count serves every scene). Each attempt after the first draws its gripper
-    offset from `pad_offset_std`, as the C protocol does."""
-    import jax
-
-    from flipbot_jax.env import EnvConfig, PaperStackEnv
+    program per lane count serves every scene, reset and step alike). Each attempt after the
+    first draws its gripper offset from `pad_offset_std`, as the C protocol does."""
+    from flipbot_jax.env import EnvConfig, PaperStackEnv, jitted_reset_and_step
 
     key = (sim_cfg, n, pad_offset_std)
     if key not in _cache:
         # finished stacks are replaced from this distribution, but those lanes no longer count
         env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=SceneDistribution(
             tilt_jitter_deg=0.0, property_noise=0.0, pad_offset_std_m=pad_offset_std)))
-        _cache[key] = (jax.jit(env.batch_reset_to), jax.jit(env.batch_step), env.cfg.grid)
+        reset_to, step, _ = jitted_reset_and_step(env)   # one compiled program for both
+        _cache[key] = (reset_to, step, env.cfg.grid)
     return _cache[key]

@@ -28,7 +28,8 @@ def env():
 
 @pytest.fixture(scope="module")
 def compiled(env):
-    return jax.jit(env.batch_reset_to), jax.jit(env.batch_step)
+    """reset_to and step of a batch, one compiled program for both (the table's way)."""
+    return env_lib.jitted_reset_and_step(env)
 
 
 def fixed_scenes(specs):
@@ -37,7 +38,7 @@ def fixed_scenes(specs):
 
 
 def test_reset_step_shapes_and_one_program_for_all_scenes(env, compiled):
-    reset_to, step = compiled
+    reset_to, step, program = compiled
     a = fixed_scenes([("book", "printer", 0.0), ("box", "coated", 30.0),
                       ("single", "plastic", 60.0), ("book", "printer", 0.0)])
     b = fixed_scenes([("box", "plastic", 60.0), ("single", "printer", 0.0),
@@ -48,7 +49,9 @@ def test_reset_step_shapes_and_one_program_for_all_scenes(env, compiled):
     actions = jnp.array([[0.0, 0.2, -1.0, 1.0]] * 4)
     na, ia = step(sa, actions)
     nb, ib = step(sb, actions)
-    assert reset_to._cache_size() == 1 and step._cache_size() == 1
+    assert program._cache_size() == 1   # reset and step of every scene: one program
+    assert (np.asarray(sa.attempts) == 0).all() and (np.asarray(na.attempts) == 1).all()
+    np.testing.assert_array_equal(np.asarray(na.successes), np.asarray(ia.reward))
     for info, nxt in ((ia, na), (ib, nb)):
         assert set(np.unique(np.asarray(info.reward))) <= {0.0, 1.0}
         assert np.isfinite(np.asarray(nxt.swipe.obs.depth)).all()
@@ -66,7 +69,7 @@ def test_reset_step_shapes_and_one_program_for_all_scenes(env, compiled):
 
 
 def test_diverged_env_is_caught_and_reset(env, compiled):
-    reset_to, step = compiled
+    reset_to, step, _ = compiled
     s = reset_to(fixed_scenes([("book", "printer", 0.0)] * 4), jax.random.PRNGKey(2))
     qvel = s.swipe.data.qvel.at[0].set(jnp.nan)
     s = s.replace(swipe=s.swipe.replace(data=s.swipe.data.replace(qvel=qvel)))
@@ -87,7 +90,7 @@ def test_mjx_matches_c_mujoco_on_the_swipe(env, compiled):
 
     from flipbot_jax.cmujoco import CSimulator
 
-    reset_to, _ = compiled
+    reset_to, _, _ = compiled
     specs = [("book", "printer", 30.0), ("box", "coated", 0.0), ("single", "plastic", 60.0),
              ("book", "plastic", 45.0)]
     s = reset_to(fixed_scenes(specs), jax.random.PRNGKey(3))
@@ -116,7 +119,7 @@ def test_mjx_env_state_checkpoint_roundtrip(env, compiled, tmp_path):
     from flipbot_jax import checkpoint as ckpt_lib
     from flipbot_jax.training import PRESETS
 
-    reset_to, _ = compiled
+    reset_to, _, _ = compiled
     s = reset_to(fixed_scenes([("box", "coated", 30.0)] * 4), jax.random.PRNGKey(5))
     learner = {"w": jnp.ones(3)}
     mgr = ckpt_lib.manager(tmp_path / "ck", 2)

@@ -2,8 +2,9 @@
 
     python bench/compile_time.py --json [--batch 4] [--motion short|default]
 
-Prints one JSON line: device, batch, motion, and for `reset` (settle + swipe) and `step`
-(attempt + the next swipe) the seconds to trace and lower (`trace_s`) and to compile
+Prints one JSON line: device, batch, motion, and for `reset` (settle + swipe), `step`
+(attempt + the next swipe) and `advance` (both in one program, as the MJX table and the
+environment tests compile them) the seconds to trace and lower (`trace_s`) and to compile
 (`compile_s`). `--motion short` is the phase lengths of the environment tests.
 """
 
@@ -63,7 +64,11 @@ def main(argv=None):
     state = jax.block_until_ready(reset(key))
     actions = jnp.zeros((args.batch, 4))
     timed("step", env.batch_step, state, actions)
-    out["total_s"] = sum(v for k, v in out.items() if k.endswith(("_trace_s", "_compile_s")))
+    out["reset_and_step_s"] = sum(out[f"{n}_{p}_s"] for n in ("reset", "step")
+                                  for p in ("trace", "compile"))
+    unswiped = jax.jit(env.batch_unswiped)(state.scene, key)
+    timed("advance", env.batch_advance, unswiped, actions, True)
+    out["advance_s"] = out["advance_trace_s"] + out["advance_compile_s"]
     print(json.dumps(out) if args.json else json.dumps(out, indent=1))
 
 

@@ -158,7 +158,8 @@ class PaperStackEnv:
     def reset_to(self, scene: SceneParams, key: jax.Array) -> EnvState:
         """Start at a given scene: settle and swipe."""
         k_swipe, k_carry = jax.random.split(key)
-        return self._swiped(scene, k_swipe, k_carry, self._no_counts(scene))
+        zero = jnp.int32(0)
+        return self._swiped(scene, k_swipe, k_carry, (zero, zero, zero, zero))
 
     def reset(self, key: jax.Array, property_noise=None) -> EnvState:
         k_scene, k_rest = jax.random.split(key)
@@ -222,11 +223,6 @@ class PaperStackEnv:
         nxt, done = self.next_scene(scene, out.sheets_moved, k_next, property_noise)
         return out, nxt, done, k_swipe, k_carry
 
-    @staticmethod
-    def _no_counts(scene):
-        zero = jnp.int32(0)
-        return zero, zero, zero, zero
-
     def _swiped(self, scene: SceneParams, k_swipe, k_carry, counts) -> EnvState:
         """Swipe `scene`; counts = (attempts, successes, diverged, stacks done) before it."""
         sw = swipe(self.sim, self.sim.scene_model(scene), scene, k_swipe)
@@ -259,6 +255,9 @@ class PaperStackEnv:
 
     def batch_advance(self, state: EnvState, action: jax.Array, restart,
                       property_noise=None) -> tuple[EnvState, StepInfo]:
+        if jnp.ndim(restart) != 0:
+            raise ValueError("'restart' must be a single bool shared by the whole batch, "
+                             f"got shape {jnp.shape(restart)}")
         return jax.vmap(lambda s, a: self.advance(s, a, restart, property_noise))(state, action)
 
     def batch_unswiped(self, scenes: SceneParams, key: jax.Array) -> EnvState:

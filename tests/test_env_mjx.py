@@ -68,6 +68,11 @@ def test_reset_step_shapes_and_one_program_for_all_scenes(env, compiled):
     np.testing.assert_allclose(centre, c.height_m - np.array(surf), atol=1.5e-3)
 
 
+def test_restart_flag_is_one_for_the_batch(env):
+    with pytest.raises(ValueError, match="'restart' must be a single bool"):
+        env.batch_advance(None, None, np.ones(4, bool))
+
+
 def test_diverged_env_is_caught_and_reset(env, compiled):
     reset_to, step, _ = compiled
     s = reset_to(fixed_scenes([("book", "printer", 0.0)] * 4), jax.random.PRNGKey(2))

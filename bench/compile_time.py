@@ -18,10 +18,6 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-SHORT_MOTION = dict(settle_steps=20, descend_steps=20, inflate_steps=10, rub_steps=10,
-                    sense_steps=10, ft_average_steps=5, move_steps=10, flex_steps=20,
-                    hold_steps=10)
-
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
@@ -32,8 +28,6 @@ def main(argv=None):
     if args.batch < 1:
         ap.error("--batch must be a positive integer")
 
-    import dataclasses
-
     import jax
     import jax.numpy as jnp
 
@@ -41,10 +35,8 @@ def main(argv=None):
     from flipbot_jax import schedule
     from flipbot_jax.sim import SimConfig
 
-    motion = (schedule.MotionConfig(**SHORT_MOTION) if args.motion == "short"
-              else schedule.MotionConfig())
-    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=dataclasses.replace(SimConfig(),
-                                                                          motion=motion)))
+    motion = schedule.SHORT_MOTION if args.motion == "short" else schedule.MotionConfig()
+    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(motion=motion)))
     key = jax.random.PRNGKey(0)
     out = {"device": str(jax.devices()[0].device_kind), "batch": args.batch,
            "motion": args.motion}

@@ -169,9 +169,7 @@ class PaperStackEnv:
              property_noise=None) -> tuple[EnvState, StepInfo]:
         """One attempt with action in [-1, 1]^4, then the swipe of the next attempt."""
         out, nxt, done, k_swipe, k_carry = self._attempt(state, action, property_noise)
-        counts = (state.attempts + 1, state.successes + out.reward.astype(jnp.int32),
-                  state.diverged + out.diverged.astype(jnp.int32),
-                  state.stacks_done + done.astype(jnp.int32))
+        counts = self._counts(state, out, done, restart=False)
         return self._swiped(nxt, k_swipe, k_carry, counts), self._info(state, out, done)
 
     def advance(self, state: EnvState, action: jax.Array, restart,
@@ -193,10 +191,7 @@ class PaperStackEnv:
 
         out, nxt, done, k_swipe, k_carry = jax.lax.cond(
             restart, restart_here, lambda: self._attempt(state, action, property_noise))
-        kept = lambda count: jnp.where(restart, 0, count)
-        counts = (kept(state.attempts + 1), kept(state.successes) + out.reward.astype(jnp.int32),
-                  kept(state.diverged) + out.diverged.astype(jnp.int32),
-                  kept(state.stacks_done) + done.astype(jnp.int32))
+        counts = self._counts(state, out, done, restart)
         return self._swiped(nxt, k_swipe, k_carry, counts), self._info(state, out, done)
 
     def unswiped(self, scene: SceneParams, key: jax.Array) -> EnvState:
@@ -222,6 +217,15 @@ class PaperStackEnv:
         k_next, k_swipe, k_carry = jax.random.split(state.key, 3)
         nxt, done = self.next_scene(scene, out.sheets_moved, k_next, property_noise)
         return out, nxt, done, k_swipe, k_carry
+
+    @staticmethod
+    def _counts(state: EnvState, out, done, restart):
+        """(attempts, successes, diverged, stacks done) after the attempt `out`, before the next
+        swipe; a restart starts them from zero (its empty outcome adds nothing)."""
+        kept = lambda count: jnp.where(restart, 0, count)
+        return (kept(state.attempts + 1), kept(state.successes) + out.reward.astype(jnp.int32),
+                kept(state.diverged) + out.diverged.astype(jnp.int32),
+                kept(state.stacks_done) + done.astype(jnp.int32))
 
     def _swiped(self, scene: SceneParams, k_swipe, k_carry, counts) -> EnvState:
         """Swipe `scene`; counts = (attempts, successes, diverged, stacks done) before it."""

@@ -81,6 +81,14 @@ class MotionConfig:
         return self.settle_steps + self.swipe_steps + self.act_steps
 
 
+# Phases a few times shorter than the defaults (90 swipe steps, 40 attempt steps): for checks
+# of shapes, compilation and engine agreement (the MJX environment's tests,
+# bench/compile_time.py). Too short for the attempt's physics to mean much.
+SHORT_MOTION = MotionConfig(settle_steps=20, descend_steps=20, inflate_steps=10, rub_steps=10,
+                            sense_steps=10, ft_average_steps=5, move_steps=10, flex_steps=20,
+                            hold_steps=10)
+
+
 def _ramp(start, end, n: int, xp):
     """(n, 3) targets moving linearly (smoothstep in time) from start to end."""
     s = (np.arange(1, n + 1) / n).astype(np.float64)

@@ -13,9 +13,7 @@ from flipbot_jax.sim import SimConfig
 # one worker compiles the MJX environment once for all these tests (pytest-xdist --dist loadgroup)
 pytestmark = pytest.mark.xdist_group("mjx_env")
 
-SHORT = schedule.MotionConfig(settle_steps=20, descend_steps=20, inflate_steps=10, rub_steps=10,
-                              sense_steps=10, ft_average_steps=5, move_steps=10, flex_steps=20,
-                              hold_steps=10)
+SHORT = schedule.SHORT_MOTION
 
 
 @pytest.fixture(scope="module")
@@ -98,9 +96,9 @@ def test_mjx_matches_c_mujoco_on_the_swipe(env, compiled):
     reset_to, _, _ = compiled
     specs = [("book", "printer", 30.0), ("box", "coated", 0.0), ("single", "plastic", 60.0),
              ("book", "plastic", 45.0)]
-    s = reset_to(fixed_scenes(specs), jax.random.PRNGKey(3))
-    csim = CSimulator(env.cfg.sim)
     scene_list = [scene.nominal_scene(sc, papers.BUILTIN_PAPERS[p], t) for sc, p, t in specs]
+    s = reset_to(scene.stack_scenes(scene_list), jax.random.PRNGKey(3))
+    csim = CSimulator(env.cfg.sim)
     models, states, obs, _, diverged = csim.swipe(scene_list, np.random.default_rng(0))
     assert not diverged.any() and not np.asarray(s.swipe.diverged).any()
     m = models[0]

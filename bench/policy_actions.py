@@ -5,8 +5,8 @@
 For each paper x tilt x page of the nominal scene (no randomisation, no sensor noise), the
 post-swipe observation comes from C MuJoCo and the action from the exported NumPy policy (the
 module that runs on the robot). Each JSON row names the export, paper, tilt, page, the height of
-the stack under the page (mm) and the action (x mm, z mm, theta deg, close). It shows what the
-policy reads from the observation, e.g. whether it keys its press depth on the stack height.
+the stack under the page (mm), what the policy reads (the depth crop's mean, mm, and fx, fz, N)
+and the action (x mm, z mm, theta deg, close). It shows what the policy keys its press on.
 """
 
 from __future__ import annotations
@@ -73,18 +73,23 @@ def main(argv=None) -> int:
     rows = []
     for i, ((paper, tilt, page), sc) in enumerate(zip(specs, scenes)):
         height_mm = (int(sc.n_pages) - page) * paper.thickness_mm   # this page and those below
+        depth_mm = round(1e3 * float(state.obs["depth"][i].mean()), 3)
+        fx, fz = (round(float(state.obs["ft"][i][c]), 3) for c in (0, 2))
         for folder, policy in policies.items():
             a = policy.act(state.obs["depth"][i], state.obs["ft"][i])
             rows.append(dict(export=folder, paper=paper.name, tilt=tilt, page=page,
-                             stack_height_mm=round(height_mm, 2),
+                             stack_height_mm=round(height_mm, 2), mean_depth_mm=depth_mm,
+                             fx_n=fx, fz_n=fz,
                              action=[a.x_mm, a.z_mm, a.theta_deg, int(a.close)]))
     if args.json:
         print(json.dumps(rows))
     else:
-        print("export | paper | tilt | page | stack mm | x, z, theta, close")
+        print("export | paper | tilt | page | stack mm | mean depth mm | fx, fz N | "
+              "x, z, theta, close")
         for r in rows:
             print(f"{r['export']} | {r['paper']} | {r['tilt']:g} | {r['page']} | "
-                  f"{r['stack_height_mm']} | {r['action']}")
+                  f"{r['stack_height_mm']} | {r['mean_depth_mm']} | {r['fx_n']}, {r['fz_n']} | "
+                  f"{r['action']}")
     return 0
 
 

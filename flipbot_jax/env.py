@@ -37,6 +37,9 @@ class SceneDistribution:
     tilts_deg: tuple[float, ...] = (0.0,)
     tilt_jitter_deg: float = 1.0
     property_noise: float = 1.0              # multiples of Table II's standard deviations
+    # the paper's weight: thickness and grammage scaled together by a factor drawn uniformly
+    # from this range for each stack (the same material sold in lighter and heavier sheets)
+    weight_range: tuple[float, float] = (1.0, 1.0)
     pad_offset_std_m: float = 0.0003         # gripper calibration error per attempt
     ft_noise_std: float = 0.002              # N (torques: a tenth, in N*m)
     depth_noise_std_m: float = 0.0003
@@ -57,6 +60,13 @@ class SceneDistribution:
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"scene distribution field '{name}' must be >= 0, got {v!r}")
+        w = self.weight_range
+        if (not isinstance(w, (tuple, list)) or len(w) != 2
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in w)
+                or not 0.2 <= w[0] <= w[1] <= 5.0):
+            raise ValueError("scene distribution field 'weight_range' must be two numbers "
+                             f"lo <= hi in [0.2, 5], got {w!r}")
+        object.__setattr__(self, "weight_range", (float(w[0]), float(w[1])))
         if self.n_pages is not None and (not isinstance(self.n_pages, int) or self.n_pages < 5):
             raise ValueError("scene distribution field 'n_pages' must be an integer >= 5")
 
@@ -132,6 +142,11 @@ class PaperStackEnv:
         props = {f: self._papers[f][pi] * (1.0 + width * self._paper_std[f][pi]
                                            * jnp.clip(noise[i], -2.0, 2.0))
                  for i, f in enumerate(PAPER_NUMERIC)}
+        if dist.weight_range != (1.0, 1.0):    # the default draws no key, as before
+            lo, hi = dist.weight_range
+            weight = jax.random.uniform(jax.random.fold_in(key, 1), (), minval=lo, maxval=hi)
+            props["thickness_mm"] = props["thickness_mm"] * weight
+            props["density_gsm"] = props["density_gsm"] * weight
         tilt = self._tilts[ti] + jnp.deg2rad(dist.tilt_jitter_deg) * jax.random.normal(k_j)
         tilt = jnp.clip(tilt, 0.0, jnp.deg2rad(75.0))
         return SceneParams(

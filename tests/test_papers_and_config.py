@@ -67,6 +67,34 @@ def test_tilt_and_scenario_errors():
         scene.nominal_scene("book", papers.PRINTER, 0.0, page=60)
 
 
+def test_paper_weight_randomisation():
+    """weight_range scales thickness and grammage by one factor per stack, within the range;
+    the default leaves the draws as they were."""
+    import jax
+
+    from flipbot_jax import env as env_lib
+    from flipbot_jax.sim import SimConfig
+
+    keys = jax.random.split(jax.random.PRNGKey(3), 256)
+
+    def draws(**kw):
+        dist = env_lib.SceneDistribution(property_noise=0.0, **kw)
+        env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(), scenes=dist))
+        return jax.jit(jax.vmap(env.sample_scene))(keys)
+
+    plain, heavy = draws(), draws(weight_range=[0.6, 1.6])
+    assert np.allclose(plain.thickness_mm, papers.PRINTER.thickness_mm)
+    factor = np.asarray(heavy.thickness_mm) / papers.PRINTER.thickness_mm
+    assert np.allclose(np.asarray(heavy.density_gsm) / papers.PRINTER.density_gsm, factor)
+    assert 0.6 <= factor.min() < 0.7 and 1.5 < factor.max() <= 1.6
+    assert np.array_equal(plain.youngs_modulus_gpa, heavy.youngs_modulus_gpa)
+    assert np.array_equal(plain.page, heavy.page) and np.array_equal(plain.tilt_rad,
+                                                                      heavy.tilt_rad)
+    for bad in ([1.6, 0.6], [0.0, 1.0], [1.0], "heavy", [1.0, 9.0]):
+        with pytest.raises(ValueError, match="weight_range"):
+            env_lib.SceneDistribution(weight_range=bad)
+
+
 def test_action_grid_snapping_and_bounds():
     grid = actions.ActionGrid()
     axes = grid.axes()

@@ -68,8 +68,8 @@ def test_tilt_and_scenario_errors():
 
 
 def test_paper_weight_randomisation():
-    """weight_range scales thickness and grammage by one factor per stack, within the range;
-    the default leaves the draws as they were."""
+    """weight_range scales thickness and grammage by one factor per stack, within the range,
+    and leaves the other draws alone; the default scales nothing; bad ranges are named."""
     import jax
 
     from flipbot_jax import env as env_lib

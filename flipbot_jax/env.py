@@ -212,11 +212,11 @@ class PaperStackEnv:
     def unswiped(self, scene: SceneParams, key: jax.Array) -> EnvState:
         """A state at `scene` whose swipe has not run: `advance(state, any action, True)`
         runs it. Its physics is the scene at rest, its observation zeros; nothing is stepped."""
-        res = self.cfg.sim.camera.resolution
+        shapes = self.observation_shapes
         sw = SwipeResult(
             data=self.sim.initial_data(self.sim.scene_model(scene), scene),
-            obs=Observation(depth=jnp.zeros((res, res), jnp.float32),
-                            ft=jnp.zeros(6, jnp.float32)),
+            obs=Observation(depth=jnp.zeros(shapes["depth"], jnp.float32),
+                            ft=jnp.zeros(shapes["ft"], jnp.float32)),
             end_pose=jnp.zeros(3, jnp.float32), diverged=jnp.bool_(False))
         zero = jnp.int32(0)
         return EnvState(scene=scene, swipe=sw, key=key, attempts=zero, successes=zero,
@@ -265,8 +265,7 @@ class PaperStackEnv:
         return jax.vmap(lambda k: self.reset(k, property_noise))(keys)
 
     def batch_reset_to(self, scenes: SceneParams, key: jax.Array) -> EnvState:
-        n = jax.tree.leaves(scenes)[0].shape[0]
-        return jax.vmap(self.reset_to)(scenes, jax.random.split(key, n))
+        return _per_scene(self.reset_to, scenes, key)
 
     def batch_step(self, state: EnvState, action: jax.Array,
                    property_noise=None) -> tuple[EnvState, StepInfo]:
@@ -280,8 +279,13 @@ class PaperStackEnv:
         return jax.vmap(lambda s, a: self.advance(s, a, restart, property_noise))(state, action)
 
     def batch_unswiped(self, scenes: SceneParams, key: jax.Array) -> EnvState:
-        n = jax.tree.leaves(scenes)[0].shape[0]
-        return jax.vmap(self.unswiped)(scenes, jax.random.split(key, n))
+        return _per_scene(self.unswiped, scenes, key)
+
+
+def _per_scene(fn, scenes: SceneParams, key: jax.Array):
+    """fn(scene, key) over a batch of scenes, each with its own key split from `key`."""
+    n = jax.tree.leaves(scenes)[0].shape[0]
+    return jax.vmap(fn)(scenes, jax.random.split(key, n))
 
 
 def jitted_reset_and_step(env: PaperStackEnv):
@@ -291,8 +295,9 @@ def jitted_reset_and_step(env: PaperStackEnv):
     unswiped = jax.jit(env.batch_unswiped)
 
     def reset_to(scenes: SceneParams, key: jax.Array) -> EnvState:
-        n = jax.tree.leaves(scenes)[0].shape[0]
-        return advance(unswiped(scenes, key), jnp.zeros((n, 4), jnp.float32), True)[0]
+        state = unswiped(scenes, key)
+        no_action = jnp.zeros(state.attempts.shape + (actions_lib.ACTION_DIM,), jnp.float32)
+        return advance(state, no_action, True)[0]
 
     def step(state: EnvState, action) -> tuple[EnvState, StepInfo]:
         return advance(state, action, False)

@@ -73,13 +73,12 @@ def test_paper_weight_randomisation():
     import jax
 
     from flipbot_jax import env as env_lib
-    from flipbot_jax.sim import SimConfig
 
     keys = jax.random.split(jax.random.PRNGKey(3), 256)
 
     def draws(**kw):
         dist = env_lib.SceneDistribution(property_noise=0.0, **kw)
-        env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(), scenes=dist))
+        env = env_lib.PaperStackEnv(env_lib.EnvConfig(scenes=dist))
         return jax.jit(jax.vmap(env.sample_scene))(keys)
 
     plain, heavy = draws(), draws(weight_range=[0.6, 1.6])

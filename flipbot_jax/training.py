@@ -343,13 +343,25 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
                    if rows else 0.0)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))   # kept if eval dies
     if final_eval:
-        summary["eval_success_rate"] = evaluate(trainer, learner, jax.random.fold_in(key, 10**6))
+        k_eval = jax.random.fold_in(key, 10**6)
+        summary["eval_success_rate"] = evaluate(trainer, learner, k_eval)
+        reference = dataclasses.replace(cfg, scenes=book_printer_0(cfg.scenes))
+        summary["eval_book_printer_0_success_rate"] = (
+            summary["eval_success_rate"] if reference == cfg
+            else evaluate(Trainer(reference), learner, k_eval))
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
     if export:
         from flipbot_jax.export import export_policy
 
         export_policy(trainer.sac, learner, cfg, out / "export")
     return summary
+
+
+def book_printer_0(scenes: SceneDistribution) -> SceneDistribution:
+    """The reference scene of the training targets (book, printer paper of nominal weight,
+    0 deg), with the distribution's own noise and page count."""
+    return dataclasses.replace(scenes, scenarios=("book",), papers=("printer",),
+                               tilts_deg=(0.0,), weight_range=(1.0, 1.0))
 
 
 def evaluate(trainer: Trainer, learner, key, attempts: int | None = None) -> float:

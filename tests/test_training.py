@@ -105,3 +105,24 @@ def test_short_run_beats_random_actions(tmp_path):
     summary = training.train(cfg, tmp_path, progress=False, export=False)
     # random actions singulate about 0.2 of the time on this scene (half of them stay open)
     assert summary["eval_success_rate"] >= 0.6, summary
+    assert summary["eval_book_printer_0_success_rate"] == summary["eval_success_rate"]
+
+
+def test_final_evaluation_also_on_book_printer_0(tmp_path, monkeypatch):
+    """A run trained on other scenes is evaluated on its own scenes and, separately, on the
+    reference scene of the targets (book, printer paper of nominal weight, 0 deg)."""
+    seen = []
+    real = training.evaluate
+
+    def spy(trainer, learner, key, attempts=None):
+        seen.append(trainer.cfg.scenes)
+        return real(trainer, learner, key, attempts)
+
+    monkeypatch.setattr(training, "evaluate", spy)
+    cfg = with_overrides(TINY, {"iterations": 1, "scenes.tilts_deg": [30.0],
+                                "scenes.weight_range": [0.8, 1.2]})
+    summary = training.train(cfg, tmp_path, progress=False, export=False)
+    assert [s.tilts_deg for s in seen] == [(30.0,), (0.0,)]
+    assert [s.weight_range for s in seen] == [(0.8, 1.2), (1.0, 1.0)]
+    assert seen[1].property_noise == cfg.scenes.property_noise
+    assert 0.0 <= summary["eval_book_printer_0_success_rate"] <= 1.0

@@ -345,10 +345,11 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
     if final_eval:
         k_eval = jax.random.fold_in(key, 10**6)
         summary["eval_success_rate"] = evaluate(trainer, learner, k_eval)
-        reference = dataclasses.replace(cfg, scenes=book_printer_0(cfg.scenes))
+        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        reference = book_printer_0(cfg.scenes)
         summary["eval_book_printer_0_success_rate"] = (
-            summary["eval_success_rate"] if reference == cfg
-            else evaluate(Trainer(reference), learner, k_eval))
+            summary["eval_success_rate"] if reference == cfg.scenes
+            else evaluate(Trainer(dataclasses.replace(cfg, scenes=reference)), learner, k_eval))
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
     if export:
         from flipbot_jax.export import export_policy

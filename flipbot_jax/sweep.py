@@ -38,7 +38,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from flipbot_jax import replay
 from flipbot_jax.outcome import MODES
-from flipbot_jax.training import PRESETS, TrainConfig, Trainer, with_overrides
+from flipbot_jax.training import PRESETS, TrainConfig, Trainer, with_overrides, write_json
 
 TRACED = {"sac.learning_rate": "learning_rate", "sac.target_entropy": "target_entropy",
           "scenes.property_noise": "property_noise"}
@@ -360,7 +360,7 @@ def run_sweep(spec: SweepSpec, out: Path, progress: bool = True, export: bool = 
         state["groups"][str(g)] = dict(rows=group_rows,
                                        curves={str(m.index): curves[m.index] for m in members})
         if writer:
-            _write_json(out / PROGRESS_FILE, state)
+            write_json(out / PROGRESS_FILE, state)
     if bar is not None:
         bar.close()
     rows.sort(key=_rank_key)
@@ -408,12 +408,6 @@ def read_progress(out: Path, spec: SweepSpec) -> dict:
         else:
             raise ValueError(f"--resume: {out / 'best'} (the best member so far) is missing")
     return state
-
-
-def _write_json(path: Path, obj) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(obj, indent=1))
-    tmp.replace(path)
 
 
 def _sync(name: str) -> None:

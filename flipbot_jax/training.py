@@ -341,16 +341,16 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
                    wall_s=rows[-1]["wall_s"] if rows else 0.0,
                    final_success_rate=float(np.mean([r["success_rate"] for r in rows[-5:]]))
                    if rows else 0.0)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))   # kept if eval dies
+    write_json(out / "summary.json", summary)   # kept if an evaluation dies
     if final_eval:
         k_eval = jax.random.fold_in(key, 10**6)
         summary["eval_success_rate"] = evaluate(trainer, learner, k_eval)
-        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        write_json(out / "summary.json", summary)
         reference = book_printer_0(cfg.scenes)
         summary["eval_book_printer_0_success_rate"] = (
             summary["eval_success_rate"] if reference == cfg.scenes
             else evaluate(Trainer(dataclasses.replace(cfg, scenes=reference)), learner, k_eval))
-        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        write_json(out / "summary.json", summary)
     if export:
         from flipbot_jax.export import export_policy
 
@@ -366,7 +366,7 @@ def book_printer_0(scenes: SceneDistribution) -> SceneDistribution:
 
 
 def evaluate(trainer: Trainer, learner, key, attempts: int | None = None) -> float:
-    """Success rate of the deterministic policy on fresh stacks of the training distribution."""
+    """Success rate of the deterministic policy on fresh stacks of the trainer's scenes."""
     n = attempts or trainer.cfg.eval_attempts
     batch = min(n, trainer.cfg.num_envs * 4)
     act = jax.jit(lambda d, f: trainer.sac.act(learner, d, f, None, deterministic=True))
@@ -388,6 +388,13 @@ def evaluate(trainer: Trainer, learner, key, attempts: int | None = None) -> flo
 
 
 # --- outputs --------------------------------------------------------------------------------
+
+def write_json(path: Path, obj) -> None:
+    """Write JSON through a temporary file, so a crash never leaves half a file."""
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(obj, indent=1))
+    tmp.replace(path)
+
 
 def _write_rows(path: Path, rows: list[dict]) -> None:
     tmp = path.with_suffix(".tmp")

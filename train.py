@@ -91,7 +91,7 @@ def main(argv=None) -> int:
         cfg = training.with_overrides(saved, overrides)
     else:
         out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(cfg.to_dict(), indent=1))
+    training.write_json(out / "config.json", cfg.to_dict())   # atomic: a resume reads it
     summary = training.train(cfg, out, resume=bool(args.resume), progress=not args.no_progress)
     print(json.dumps(summary))
     return 0

@@ -371,7 +371,7 @@ def run_sweep(spec: SweepSpec, out: Path, progress: bool = True, export: bool = 
         summary.update(state["best_summary"])
     if writer:
         write_results(rows, curves, spec, out)
-        (out / "sweep.json").write_text(json.dumps(dict(summary, rows=rows), indent=1))
+        write_json(out / "sweep.json", dict(summary, rows=rows))
     return rows
 
 
@@ -501,7 +501,7 @@ def _save_best(runner: GroupRunner, member: Member, learner, folder: Path, expor
     out = dict(best_eval_success_rate=evaluate(runner.trainer, learner,
                                                jax.random.PRNGKey(10**6 + cfg.seed)))
     if jax.process_index() == 0:
-        (folder / "config.json").write_text(json.dumps(cfg.to_dict(), indent=1))
+        write_json(folder / "config.json", cfg.to_dict())
         if export:
             from flipbot_jax.export import export_policy
 

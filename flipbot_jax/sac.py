@@ -32,6 +32,7 @@ class SACConfig:
     tau: float = 0.005
     gamma: float = 0.0
     no_prop: bool = False                 # Flipbot-w/o prop: zeros in place of F/T
+    ft_dropout: float = 0.0               # share of each gradient batch trained without F/T
 
     def __post_init__(self):
         if not (self.learning_rate > 0 and self.learning_rate < 1):
@@ -48,6 +49,10 @@ class SACConfig:
             raise ValueError("sac field 'gamma' must be in [0, 1)")
         if not self.init_temperature > 0:
             raise ValueError("sac field 'init_temperature' must be positive")
+        if not 0 <= self.ft_dropout < 1:
+            raise ValueError(f"sac field 'ft_dropout' must be in [0, 1), got {self.ft_dropout}")
+        if self.no_prop and self.ft_dropout:
+            raise ValueError("sac field 'ft_dropout' has no F/T to drop with no_prop set")
 
 
 @struct.dataclass
@@ -80,6 +85,16 @@ class Normalizer:
 
     def __call__(self, x):
         return jnp.clip((x - self.mean) / self.std, -10.0, 10.0)
+
+
+def drop_ft(features, key, rate: float):
+    """Normalised features (n, 7) with the six F/T columns set to 0, the normaliser's mean, in
+    a random share `rate` of the rows (modality dropout). The mean depth is kept: a critic and
+    actor trained on such batches also learn the press from the depth alone, and lean on the
+    F/T only as far as it adds to it."""
+    dropped = jax.random.bernoulli(key, rate, features.shape[:-1])[..., None]
+    keep = jnp.arange(features.shape[-1]) == 0
+    return jnp.where(dropped & ~keep, 0.0, features)
 
 
 @struct.dataclass
@@ -171,6 +186,9 @@ class SAC:
         key, k_batch, k_pi = jax.random.split(state.key, 3)
         batch = state.buffer.sample(k_batch, cfg.batch_size)
         f = state.normalizer(self.features(batch.depth.astype(jnp.float32), batch.ft))
+        if cfg.ft_dropout:   # a key of its own only then: runs without it keep their streams
+            k_pi, k_drop = jax.random.split(k_pi)
+            f = drop_ft(f, k_drop, cfg.ft_dropout)
         depth = batch.depth.astype(jnp.float32)
         alpha = jnp.exp(state.log_temperature)
         lr = state.hyper.learning_rate

@@ -72,3 +72,46 @@ def test_replay_that_cannot_fit_the_device_is_refused_naming_the_field():
     with pytest.raises(ValueError, match="buffer_size"):
         replay.check_fits(100_000, 32, (60, 60), bytes_limit=40 * 2**30)
     replay.check_fits(10**9, 32, (60, 60), bytes_limit=None)   # no limit known (CPU): no check
+
+
+def test_ft_dropout_blanks_the_ft_of_a_share_of_rows_and_keeps_the_depth():
+    from flipbot_jax.sac import drop_ft
+
+    f = jnp.arange(1.0, 1.0 + 7 * 2000).reshape(2000, 7)
+    out = np.asarray(drop_ft(f, jax.random.PRNGKey(3), 0.3))
+    blank = (out[:, 1:] == 0).all(axis=1)
+    np.testing.assert_array_equal(out[:, 0], np.asarray(f[:, 0]))
+    np.testing.assert_array_equal(out[~blank], np.asarray(f)[~blank])
+    assert 0.26 < blank.mean() < 0.34, blank.mean()
+
+
+def test_ft_dropout_still_learns_a_context_that_only_the_ft_shows():
+    """The rewarded sign of the first action coordinate is told by fz alone; half of every
+    gradient batch has its F/T blanked, yet the policy follows fz when it is there."""
+    sac = SAC(SACConfig(batch_size=128, hidden=(64, 64), latent=32, ft_dropout=0.5), (4, 4))
+    state = sac.init(jax.random.PRNGKey(0), 4096)
+
+    @jax.jit
+    def iteration(state, key):
+        k_ctx, k_act = jax.random.split(key)
+        ctx = jax.random.bernoulli(k_ctx, 0.5, (64,))
+        depth = jnp.full((64, 4, 4), 0.2)
+        ft = jnp.zeros((64, 6)).at[:, 2].set(jnp.where(ctx, -0.5, -0.1))
+        action = sac.act(state, depth, ft, k_act)
+        good = jnp.where(ctx, action[:, 0] > 0.3, action[:, 0] < -0.3).astype(jnp.float32)
+        state = sac.observe(state, depth, ft, action, good, jnp.ones(64, bool))
+        return sac.update_many(state, 8)
+
+    for i in range(60):
+        state, metrics = iteration(state, jax.random.PRNGKey(100 + i))
+    ft = jnp.zeros((2, 6)).at[:, 2].set(jnp.array([-0.5, -0.1]))
+    a = sac.act(state, jnp.full((2, 4, 4), 0.2), ft, None, deterministic=True)
+    assert float(a[0, 0]) > 0.3 and float(a[1, 0]) < -0.3, a
+
+
+def test_ft_dropout_out_of_range_or_without_ft_is_refused_naming_the_field():
+    import pytest
+
+    for bad in (dict(ft_dropout=1.0), dict(ft_dropout=-0.1), dict(ft_dropout=0.5, no_prop=True)):
+        with pytest.raises(ValueError, match="ft_dropout"):
+            SACConfig(**bad)

@@ -7,29 +7,33 @@ import numpy as np
 from flipbot_jax.sac import SAC, SACConfig
 
 
-def test_sac_solves_a_contextual_bandit():
-    """Context = mean depth (two stacks); the rewarded action's first coordinate flips sign."""
-    sac = SAC(SACConfig(batch_size=128, hidden=(64, 64), latent=32, learning_rate=3e-3), (4, 4))
+def _train_on_bandit(sac, observation):
+    """60 iterations of 64 attempts on a two-context bandit whose rewarded first action
+    coordinate is > 0.3 in context 1 and < -0.3 in context 0; `observation(ctx)` gives the
+    (depth, ft) that show the context. Returns the learner state and the last metrics."""
     state = sac.init(jax.random.PRNGKey(0), 4096)
-
-    def reward(depth, action):
-        ctx = depth.mean(axis=(-2, -1)) > 0.2
-        good = jnp.where(ctx, action[:, 0] > 0.3, action[:, 0] < -0.3)
-        return good.astype(jnp.float32)
 
     @jax.jit
     def iteration(state, key):
         k_ctx, k_act = jax.random.split(key)
         ctx = jax.random.bernoulli(k_ctx, 0.5, (64,))
-        depth = jnp.where(ctx, 0.25, 0.15)[:, None, None] * jnp.ones((64, 4, 4))
-        ft = jnp.zeros((64, 6))
+        depth, ft = observation(ctx)
         action = sac.act(state, depth, ft, k_act)
-        state = sac.observe(state, depth, ft, action, reward(depth, action), jnp.ones(64, bool))
-        state, metrics = sac.update_many(state, 8)
-        return state, metrics
+        good = jnp.where(ctx, action[:, 0] > 0.3, action[:, 0] < -0.3).astype(jnp.float32)
+        state = sac.observe(state, depth, ft, action, good, jnp.ones(64, bool))
+        return sac.update_many(state, 8)
 
     for i in range(60):
         state, metrics = iteration(state, jax.random.PRNGKey(100 + i))
+    return state, metrics
+
+
+def test_sac_solves_a_contextual_bandit():
+    """Context = mean depth (two stacks); the rewarded action's first coordinate flips sign."""
+    sac = SAC(SACConfig(batch_size=128, hidden=(64, 64), latent=32, learning_rate=3e-3), (4, 4))
+    state, metrics = _train_on_bandit(sac, lambda ctx: (
+        jnp.where(ctx, 0.25, 0.15)[:, None, None] * jnp.ones((ctx.shape[0], 4, 4)),
+        jnp.zeros((ctx.shape[0], 6))))
     depth = jnp.stack([jnp.full((4, 4), 0.25), jnp.full((4, 4), 0.15)])
     a = sac.act(state, depth, jnp.zeros((2, 6)), None, deterministic=True)
     assert float(a[0, 0]) > 0.3 and float(a[1, 0]) < -0.3, a
@@ -89,21 +93,9 @@ def test_ft_dropout_still_learns_a_context_that_only_the_ft_shows():
     """The rewarded sign of the first action coordinate is told by fz alone; half of every
     gradient batch has its F/T blanked, yet the policy follows fz when it is there."""
     sac = SAC(SACConfig(batch_size=128, hidden=(64, 64), latent=32, ft_dropout=0.5), (4, 4))
-    state = sac.init(jax.random.PRNGKey(0), 4096)
-
-    @jax.jit
-    def iteration(state, key):
-        k_ctx, k_act = jax.random.split(key)
-        ctx = jax.random.bernoulli(k_ctx, 0.5, (64,))
-        depth = jnp.full((64, 4, 4), 0.2)
-        ft = jnp.zeros((64, 6)).at[:, 2].set(jnp.where(ctx, -0.5, -0.1))
-        action = sac.act(state, depth, ft, k_act)
-        good = jnp.where(ctx, action[:, 0] > 0.3, action[:, 0] < -0.3).astype(jnp.float32)
-        state = sac.observe(state, depth, ft, action, good, jnp.ones(64, bool))
-        return sac.update_many(state, 8)
-
-    for i in range(60):
-        state, metrics = iteration(state, jax.random.PRNGKey(100 + i))
+    state, _ = _train_on_bandit(sac, lambda ctx: (
+        jnp.full((ctx.shape[0], 4, 4), 0.2),
+        jnp.zeros((ctx.shape[0], 6)).at[:, 2].set(jnp.where(ctx, -0.5, -0.1))))
     ft = jnp.zeros((2, 6)).at[:, 2].set(jnp.array([-0.5, -0.1]))
     a = sac.act(state, jnp.full((2, 4, 4), 0.2), ft, None, deterministic=True)
     assert float(a[0, 0]) > 0.3 and float(a[1, 0]) < -0.3, a

@@ -48,6 +48,7 @@ def parse_args(argv=None):
     ap.add_argument("--motion", default="{}", help="JSON overrides of MotionConfig")
     ap.add_argument("--table", action="store_true",
                     help="best action for each paper x tilt of the book (9 combinations)")
+    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     return ap.parse_args(argv)
 
@@ -164,11 +165,14 @@ def best_action(values, moved):
 
 
 def one_landscape(args, scenario, paper, tilt):
+    import dataclasses
+
     from flipbot_jax.papers import load_paper
     from flipbot_jax.scene import nominal_scene
 
-    sim_cfg = make_sim_config(args)
     grid, values = grid_actions(args)
+    sim_cfg = dataclasses.replace(make_sim_config(args), impl=args.impl,
+                                  warp_max_batch=len(values) * args.repeats)
     scene = nominal_scene(scenario, load_paper(paper), tilt, page=args.page)
     actions_si = grid.physical(values)
     result = {"scenario": scenario, "paper": paper, "tilt": tilt, "page": args.page,
@@ -203,6 +207,7 @@ def solver_settings(args) -> dict:
     g = make_sim_config(args).geometry
     return {"mjx_precision": "float64" if args.x64 else "float32",
             "mjx_iterations": g.solver_iterations, "mjx_ls_iterations": g.ls_iterations,
+            "mjx_impl": args.impl,
             "c_iterations": args.c_iterations, "c_ls_iterations": args.c_ls_iterations,
             "timestep_s": g.timestep_s}
 

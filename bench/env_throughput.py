@@ -9,6 +9,7 @@ c_mujoco_steps_per_s for the same MJCF in C MuJoCo on all CPU cores (`mujoco.rol
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -29,6 +30,7 @@ def main(argv=None):
     ap.add_argument("--c-batch", type=int, default=None, help="C MuJoCo attempts (default 8/core)")
     ap.add_argument("--skip-c", action="store_true")
     ap.add_argument("--physics-variant", default="default", help="default or ft_contact")
+    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -43,6 +45,7 @@ def main(argv=None):
 
     sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
                                                                 args.ls_iterations)
+    sim_cfg = dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=args.batch)
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),
                                tilts_deg=(0.0, 30.0, 60.0))
@@ -76,6 +79,7 @@ def main(argv=None):
         "solver_iterations": sim_cfg.geometry.solver_iterations,
         "ls_iterations": sim_cfg.geometry.ls_iterations,
         "physics_variant": args.physics_variant,
+        "impl": args.impl,
         "physics_steps_per_attempt": steps_per_attempt,
         "attempts_per_s": attempts / wall,
         "physics_steps_per_s": attempts * steps_per_attempt / wall,
@@ -85,6 +89,7 @@ def main(argv=None):
     }
     print(json.dumps(out), file=sys.stderr, flush=True)  # the MJX figures, before the C run
     if not args.skip_c:
+        sim_cfg = dataclasses.replace(sim_cfg, impl="jax")
         out.update(c_mujoco_throughput(sim_cfg, args.c_batch))
         out["mjx_over_c"] = out["physics_steps_per_s"] / out["c_mujoco_steps_per_s"]
     print(json.dumps(out) if args.json else json.dumps(out, indent=1))

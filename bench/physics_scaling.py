@@ -39,9 +39,12 @@ def main(argv=None):
     ap.add_argument("--iterations", type=int, default=None, help="Newton iterations")
     ap.add_argument("--ls-iterations", type=int, default=None, help="line-search steps")
     ap.add_argument("--physics-variant", default="default", help="default or ft_contact")
+    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     batches = parse_batches(args.batches)
+
+    import dataclasses
 
     import jax
     import jax.numpy as jnp
@@ -55,6 +58,7 @@ def main(argv=None):
                                tilts_deg=(0.0, 30.0, 60.0))
     sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
                                                                 args.ls_iterations)
+    sim_cfg = dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=max(batches))
     env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
     sim, motion = env.sim, env.cfg.sim.motion
     n_steps = args.steps or motion.attempt_steps
@@ -90,7 +94,7 @@ def main(argv=None):
                "batched_step_ms": 1e3 * wall / n_steps, "compile_s": compile_s,
                "solver_iterations": env.cfg.sim.geometry.solver_iterations,
                "ls_iterations": env.cfg.sim.geometry.ls_iterations,
-               "physics_variant": args.physics_variant,
+               "physics_variant": args.physics_variant, "impl": args.impl,
                "xla_flags": os.environ.get("XLA_FLAGS", "")}
         print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
 

@@ -260,15 +260,24 @@ class PaperStackEnv:
         return state.swipe.obs
 
     # --- batches ----------------------------------------------------------------------------
+    def _check_batch(self, batch: int):
+        sim = self.cfg.sim
+        if sim.impl == "warp" and batch > sim.warp_max_batch:
+            raise ValueError(f"batch {batch} exceeds sim field 'warp_max_batch' "
+                             f"({sim.warp_max_batch}): MuJoCo Warp allocates contacts for it")
+
     def batch_reset(self, key: jax.Array, batch: int, property_noise=None) -> EnvState:
+        self._check_batch(batch)
         keys = jax.random.split(key, batch)
         return jax.vmap(lambda k: self.reset(k, property_noise))(keys)
 
     def batch_reset_to(self, scenes: SceneParams, key: jax.Array) -> EnvState:
+        self._check_batch(jax.tree.leaves(scenes)[0].shape[0])
         return _per_scene(self.reset_to, scenes, key)
 
     def batch_step(self, state: EnvState, action: jax.Array,
                    property_noise=None) -> tuple[EnvState, StepInfo]:
+        self._check_batch(state.attempts.shape[0])
         return jax.vmap(lambda s, a: self.step(s, a, property_noise))(state, action)
 
     def batch_advance(self, state: EnvState, action: jax.Array, restart,
@@ -276,9 +285,11 @@ class PaperStackEnv:
         if jnp.ndim(restart) != 0:
             raise ValueError("'restart' must be a single bool shared by the whole batch, "
                              f"got shape {jnp.shape(restart)}")
+        self._check_batch(state.attempts.shape[0])
         return jax.vmap(lambda s, a: self.advance(s, a, restart, property_noise))(state, action)
 
     def batch_unswiped(self, scenes: SceneParams, key: jax.Array) -> EnvState:
+        self._check_batch(jax.tree.leaves(scenes)[0].shape[0])
         return _per_scene(self.unswiped, scenes, key)
 
 

@@ -10,6 +10,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 import mujoco
+import numpy as np
 from mujoco import mjx
 
 from flipbot_jax import cpu_linalg
@@ -30,6 +31,21 @@ class SimConfig:
     motion: schedule.MotionConfig = schedule.MotionConfig()
     camera: depth_lib.DepthCamera = depth_lib.DepthCamera()
     robot_overhead_s: float = 10.8   # perception, approach and flip motion of the real robot
+    # MJX implementation: "jax" (MJX's JAX pipeline) or "warp" (MuJoCo Warp kernels behind
+    # the same mjx API; needs the warp-lang package). Warp allocates contacts for a whole
+    # batch at once, so it is told the largest batch it will step.
+    impl: str = "jax"
+    warp_max_batch: int = 4096
+    warp_contacts_per_env: int = 128   # the default model peaks at about 85
+    warp_constraints_per_env: int = 640
+
+    def __post_init__(self):
+        if self.impl not in IMPLS:
+            raise ValueError(f"sim field 'impl' must be one of {IMPLS}, got {self.impl!r}")
+        for name in ("warp_max_batch", "warp_contacts_per_env", "warp_constraints_per_env"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"sim field '{name}' must be a positive integer, got {v!r}")
 
     def with_solver(self, iterations: int | None = None,
                     ls_iterations: int | None = None) -> "SimConfig":
@@ -43,6 +59,7 @@ class SimConfig:
 
 
 PHYSICS_VARIANTS = ("default", "ft_contact")
+IMPLS = ("jax", "warp")
 
 
 def physics_variant(name: str) -> SimConfig:
@@ -71,6 +88,14 @@ def physics_variant(name: str) -> SimConfig:
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 
+def _warp_overflow_flags(*names: str) -> int:
+    from mujoco.mjx.third_party.mujoco_warp import OverflowType
+    flags = 0
+    for name in names:
+        flags |= int(getattr(OverflowType, name))
+    return flags
+
+
 class Simulator:
     """Holds the compiled-in structure; every method is a pure function of its arguments."""
 
@@ -78,7 +103,18 @@ class Simulator:
         self.cfg = cfg
         self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
         self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
-        self.base_model = mjx.put_model(self.mj_model, impl="jax")
+        self.base_model = mjx.put_model(self.mj_model, impl=cfg.impl)
+        if cfg.impl == "warp":   # warn on contact and constraint overflow only: the JAX
+            opt = self.base_model.opt   # pipeline stops at its iteration count silently too
+            quiet = _warp_overflow_flags("ITERATIONS", "LS_ITERATIONS")
+            self.base_model = self.base_model.replace(opt=opt.replace(
+                _impl=opt._impl.replace(warn_overflow=opt._impl.warn_overflow & ~quiet)))
+        # geoms welded to the world: MuJoCo Warp places them once, in make_data, and never
+        # again, so initial_data places them from the scene's geom_pos (table, box wall)
+        static = self.mj_model.body_weldid[self.mj_model.geom_bodyid] == 0
+        if np.any(self.mj_model.geom_bodyid[static] != 0):
+            raise ValueError("geoms welded to the world must sit on the world body")
+        self.static_geoms = np.nonzero(static)[0]
         self.ray_origin, self.ray_dirs = depth_lib.camera_rays(cfg.camera, cfg.geometry)
         jnt = lambda n: self.mj_model.jnt_qposadr[
             mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_JOINT, n)]
@@ -99,7 +135,15 @@ class Simulator:
         from it before it integrates, so an `mjx.forward` here would change nothing and
         compile the collision and constraint pipeline once more.
         """
-        d = mjx.make_data(m)
+        if self.cfg.impl == "warp":
+            c = self.cfg
+            d = mjx.make_data(self.mj_model, impl="warp",
+                              naconmax=c.warp_max_batch * c.warp_contacts_per_env,
+                              njmax=c.warp_constraints_per_env)
+            g = jnp.asarray(self.static_geoms)
+            d = d.replace(geom_xpos=d.geom_xpos.at[g].set(m.geom_pos[g]))
+        else:
+            d = mjx.make_data(m)
         qpos = d.qpos.at[self.wrist_qpos:self.wrist_qpos + 3].set(
             schedule.hover_pose(self.cfg.motion, jnp))
         return d.replace(qpos=qpos, ctrl=schedule.hover_pose(self.cfg.motion, jnp))

@@ -130,6 +130,37 @@ def test_bad_geometry_and_motion_named():
         schedule.MotionConfig(flex_steps=0)
 
 
+@pytest.mark.parametrize("kw, field", [({"impl": "cuda"}, "impl"),
+                                       ({"warp_max_batch": 0}, "warp_max_batch"),
+                                       ({"warp_contacts_per_env": 2.5}, "warp_contacts_per_env"),
+                                       ({"warp_constraints_per_env": True},
+                                        "warp_constraints_per_env")])
+def test_bad_simulator_implementation_named(kw, field):
+    from flipbot_jax.sim import SimConfig
+
+    with pytest.raises(ValueError, match=field):
+        SimConfig(**kw)
+
+
+def test_warp_batch_bound_checked_before_anything_runs():
+    """A batch above warp_max_batch would overflow MuJoCo Warp's contact arrays: refused."""
+    import jax
+
+    from flipbot_jax import env as env_lib
+    from flipbot_jax.sim import SimConfig
+
+    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(impl="jax", warp_max_batch=1)))
+    env._check_batch(4)   # the JAX pipeline has no such bound
+    cfg = env_lib.EnvConfig(sim=SimConfig(impl="warp", warp_max_batch=2))
+    warp_env = env_lib.PaperStackEnv.__new__(env_lib.PaperStackEnv)
+    warp_env.cfg = cfg    # the bound is checked from the config alone (no Warp needed)
+    with pytest.raises(ValueError, match="warp_max_batch"):
+        warp_env._check_batch(3)
+    warp_env._check_batch(2)
+    with pytest.raises(ValueError, match="warp_max_batch"):
+        env_lib.PaperStackEnv.batch_reset(warp_env, jax.random.PRNGKey(0), 3)
+
+
 def test_scene_mapping_follows_the_physics():
     """Mass, bending stiffness, friction, tilt and stack height land in the model fields."""
     import mujoco

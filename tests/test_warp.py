@@ -1,0 +1,37 @@
+"""The MuJoCo Warp implementation behind the same simulator (opt-in, needs warp-lang): it
+steps the traced scene fields of a batch as the JAX pipeline does. Skipped where Warp is not
+installed (CI installs the project's own dependencies only)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+pytest.importorskip("warp")
+
+from flipbot_jax import papers, scene, schedule  # noqa: E402
+from flipbot_jax.sim import SimConfig, Simulator  # noqa: E402
+
+
+def settled(impl, scenes):
+    """Drag of each sheet after the settle (the gripper hovering), for a batch of scenes."""
+    sim = Simulator(SimConfig(impl=impl, warp_max_batch=len(scenes)))
+    ctrls = jnp.asarray(schedule.settle_controls(sim.cfg.motion, np))
+
+    def one(p):
+        m = sim.scene_model(p)
+        _, _, drag = sim.rollout(m, sim.initial_data(m, p), ctrls)
+        return drag[-1]
+
+    return np.asarray(jax.jit(jax.vmap(one))(scene.stack_scenes(scenes)))
+
+
+def test_warp_keeps_each_scene_of_a_batch_where_jax_does():
+    """A book flat, a box at 60 deg (its sheets rest on the box wall, a geom of the world that
+    the scene moves into place: Warp places such geoms once, in make_data, so a wrong
+    placement lets the sheets slide centimetres) and a book at 60 deg, in one batch."""
+    specs = [("book", "printer", 0.0), ("box", "printer", 60.0), ("book", "coated", 60.0)]
+    scenes = [scene.nominal_scene(s, papers.BUILTIN_PAPERS[p], t) for s, p, t in specs]
+    drag_jax, drag_warp = settled("jax", scenes), settled("warp", scenes)
+    assert np.all(np.abs(drag_jax) < 0.004), drag_jax
+    np.testing.assert_allclose(drag_warp, drag_jax, atol=0.001)

@@ -3,6 +3,8 @@
     python bench/action_landscape.py --scenario book --paper printer --tilt 0 --json
     python bench/action_landscape.py --physics both --json      # adds 'agreement'
     python bench/action_landscape.py --table --json             # best action per paper x tilt
+    python bench/action_landscape.py --table --physics c --closed-only --pages 0,25,50 \
+        --c-iterations 16 --c-ls-iterations 10 --json           # every action over 27 states
 
 The outcome of each action comes from the simulated physics (MJX and/or C MuJoCo); `counts`
 tallies none / one / several (dropped counts as none), `best_action` is the grid action that
@@ -48,6 +50,9 @@ def parse_args(argv=None):
     ap.add_argument("--motion", default="{}", help="JSON overrides of MotionConfig")
     ap.add_argument("--table", action="store_true",
                     help="best action for each paper x tilt of the book (9 combinations)")
+    ap.add_argument("--pages", default=None,
+                    help="with --table: comma-separated pages, each scene at each (a screen "
+                         "of every action over whole books' states)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     return ap.parse_args(argv)
@@ -65,6 +70,16 @@ def make_sim_config(args):
         physics=dataclasses.replace(base.physics, **json.loads(args.physics_config)),
         motion=dataclasses.replace(base.motion, **json.loads(args.motion)),
     ).with_solver(args.iterations, args.ls_iterations)
+
+
+def parse_pages(text: str) -> list[int]:
+    try:
+        pages = [int(p) for p in text.split(",") if p.strip()]
+    except ValueError:
+        raise SystemExit(f"--pages must be comma-separated integers, got {text!r}")
+    if not pages or min(pages) < 0:
+        raise SystemExit(f"--pages must list pages >= 0, got {text!r}")
+    return pages
 
 
 def grid_actions(args):
@@ -220,14 +235,18 @@ def main(argv=None):
         jax.config.update("jax_enable_x64", True)
     if args.table:
         rows, ones = [], []
+        pages = parse_pages(args.pages) if args.pages else [args.page]
         for paper in ("printer", "coated", "plastic"):
             for tilt in (0.0, 30.0, 60.0):
-                r = one_landscape(args, "book", paper, tilt)
-                ones.append(np.array(r["moved"]) == 1)
-                rows.append({k: r[k] for k in ("paper", "tilt", "counts", "best_action")}
-                            | ({"agreement": r["agreement"]} if "agreement" in r else {}))
-                print(f"{paper:8s} {tilt:4.0f}  {r['counts']}  best {r['best_action']}",
-                      file=sys.stderr, flush=True)
+                for page in pages:
+                    args.page = page
+                    r = one_landscape(args, "book", paper, tilt)
+                    ones.append(np.array(r["moved"]) == 1)
+                    rows.append({k: r[k] for k in ("paper", "tilt", "page", "counts",
+                                                   "best_action")}
+                                | ({"agreement": r["agreement"]} if "agreement" in r else {}))
+                    print(f"{paper:8s} {tilt:4.0f} page {page:3d}  {r['counts']}  "
+                          f"best {r['best_action']}", file=sys.stderr, flush=True)
         bests = {tuple(r["best_action"]) if r["best_action"] else None for r in rows}
         mean_one = np.mean(ones, axis=0)
         values = np.array(r["action_values"])
@@ -235,6 +254,9 @@ def main(argv=None):
                "best_fixed_action_overall": values[int(np.argmax(mean_one))].tolist(),
                "best_fixed_action_mean_success": float(mean_one.max()),
                "single_action_best_everywhere": len(bests) == 1,
+               "pages": pages,
+               "top_fixed_actions": [[values[i].tolist(), float(mean_one[i])]
+                                     for i in np.argsort(-mean_one, kind="stable")[:25]],
                "settings": solver_settings(args)}
     else:
         out = one_landscape(args, args.scenario, args.paper, args.tilt)

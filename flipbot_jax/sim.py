@@ -103,6 +103,12 @@ class Simulator:
         self.cfg = cfg
         self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
         self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
+        if cfg.impl == "warp":
+            try:
+                import warp  # noqa: F401
+            except ImportError as e:
+                raise ImportError("sim field 'impl' is 'warp', which needs the warp-lang "
+                                  "package: pip install -e '.[warp]'") from e
         self.base_model = mjx.put_model(self.mj_model, impl=cfg.impl)
         if cfg.impl == "warp":   # warn on contact and constraint overflow only: the JAX
             opt = self.base_model.opt   # pipeline stops at its iteration count silently too

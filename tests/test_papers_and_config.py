@@ -142,6 +142,16 @@ def test_bad_simulator_implementation_named(kw, field):
         SimConfig(**kw)
 
 
+def test_warp_without_warp_lang_says_what_to_install(monkeypatch):
+    import sys
+
+    from flipbot_jax.sim import SimConfig, Simulator
+
+    monkeypatch.setitem(sys.modules, "warp", None)   # as where warp-lang is not installed
+    with pytest.raises(ImportError, match="warp-lang"):
+        Simulator(SimConfig(impl="warp"))
+
+
 def test_warp_batch_bound_checked_before_anything_runs():
     """A batch above warp_max_batch would overflow MuJoCo Warp's contact arrays: refused."""
     import jax

@@ -22,6 +22,9 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from arglists import int_list  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -70,16 +73,6 @@ def make_sim_config(args):
         physics=dataclasses.replace(base.physics, **json.loads(args.physics_config)),
         motion=dataclasses.replace(base.motion, **json.loads(args.motion)),
     ).with_solver(args.iterations, args.ls_iterations)
-
-
-def parse_pages(text: str) -> list[int]:
-    try:
-        pages = [int(p) for p in text.split(",") if p.strip()]
-    except ValueError:
-        raise SystemExit(f"--pages must be comma-separated integers, got {text!r}")
-    if not pages or min(pages) < 0:
-        raise SystemExit(f"--pages must list pages >= 0, got {text!r}")
-    return pages
 
 
 def grid_actions(args):
@@ -235,7 +228,7 @@ def main(argv=None):
         jax.config.update("jax_enable_x64", True)
     if args.table:
         rows, ones = [], []
-        pages = parse_pages(args.pages) if args.pages else [args.page]
+        pages = int_list(args.pages, "--pages", 0) if args.pages else [args.page]
         for paper in ("printer", "coated", "plastic"):
             for tilt in (0.0, 30.0, 60.0):
                 for page in pages:

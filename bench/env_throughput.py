@@ -89,7 +89,6 @@ def main(argv=None):
     }
     print(json.dumps(out), file=sys.stderr, flush=True)  # the MJX figures, before the C run
     if not args.skip_c:
-        sim_cfg = dataclasses.replace(sim_cfg, impl="jax")
         out.update(c_mujoco_throughput(sim_cfg, args.c_batch))
         out["mjx_over_c"] = out["physics_steps_per_s"] / out["c_mujoco_steps_per_s"]
     print(json.dumps(out) if args.json else json.dumps(out, indent=1))

@@ -18,16 +18,9 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-
-def parse_batches(text: str) -> list[int]:
-    try:
-        batches = [int(b) for b in text.split(",") if b.strip()]
-    except ValueError:
-        raise SystemExit(f"--batches must be comma-separated integers, got {text!r}")
-    if not batches or min(batches) < 1:
-        raise SystemExit(f"--batches must list positive integers, got {text!r}")
-    return batches
+from arglists import int_list  # noqa: E402
 
 
 def main(argv=None):
@@ -42,7 +35,7 @@ def main(argv=None):
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    batches = parse_batches(args.batches)
+    batches = int_list(args.batches, "--batches", 1)
 
     import dataclasses
 

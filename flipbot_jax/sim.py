@@ -88,12 +88,21 @@ def physics_variant(name: str) -> SimConfig:
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 
-def _warp_overflow_flags(*names: str) -> int:
+def _warp_model(mj_model: mujoco.MjModel) -> mjx.Model:
+    """The MuJoCo Warp model, warning on contact and constraint overflow only (the JAX
+    pipeline stops at its iteration counts silently too)."""
+    try:
+        import warp  # noqa: F401
+    except ImportError as e:
+        raise ImportError("sim field 'impl' is 'warp', which needs the warp-lang package: "
+                          "pip install -e '.[warp]'") from e
     from mujoco.mjx.third_party.mujoco_warp import OverflowType
-    flags = 0
-    for name in names:
-        flags |= int(getattr(OverflowType, name))
-    return flags
+
+    m = mjx.put_model(mj_model, impl="warp")
+    quiet = int(OverflowType.ITERATIONS) | int(OverflowType.LS_ITERATIONS)
+    opt = m.opt
+    return m.replace(opt=opt.replace(
+        _impl=opt._impl.replace(warn_overflow=opt._impl.warn_overflow & ~quiet)))
 
 
 class Simulator:
@@ -103,18 +112,8 @@ class Simulator:
         self.cfg = cfg
         self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
         self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
-        if cfg.impl == "warp":
-            try:
-                import warp  # noqa: F401
-            except ImportError as e:
-                raise ImportError("sim field 'impl' is 'warp', which needs the warp-lang "
-                                  "package: pip install -e '.[warp]'") from e
-        self.base_model = mjx.put_model(self.mj_model, impl=cfg.impl)
-        if cfg.impl == "warp":   # warn on contact and constraint overflow only: the JAX
-            opt = self.base_model.opt   # pipeline stops at its iteration count silently too
-            quiet = _warp_overflow_flags("ITERATIONS", "LS_ITERATIONS")
-            self.base_model = self.base_model.replace(opt=opt.replace(
-                _impl=opt._impl.replace(warn_overflow=opt._impl.warn_overflow & ~quiet)))
+        self.base_model = (_warp_model(self.mj_model) if cfg.impl == "warp"
+                           else mjx.put_model(self.mj_model, impl="jax"))
         # geoms welded to the world: MuJoCo Warp places them once, in make_data, and never
         # again, so initial_data places them from the scene's geom_pos (table, box wall)
         static = self.mj_model.body_weldid[self.mj_model.geom_bodyid] == 0

@@ -113,37 +113,73 @@ def run_protocol(csim: CSimulator, policy, method: str, scenario: str, paper: Pa
     """Run one scene's protocol with `batch` stacks in parallel (each book or box runs the
     whole protocol, as `segments` page ranges side by side; the single scene's attempts are
     shared over the copies)."""
+    return run_protocols_c(csim, [(method, policy, scenario, paper, tilt)], seed,
+                           single_attempts, batch, ft_noise, depth_noise, pad_offset_std,
+                           segments)[0]
+
+
+def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 100,
+                    batch: int = 1, ft_noise: float = _NOISE.ft_noise_std,
+                    depth_noise: float = _NOISE.depth_noise_std_m,
+                    pad_offset_std: float = _NOISE.pad_offset_std_m, segments: int = 1,
+                    max_lanes: int = 512, on_done=None) -> list[SceneResult]:
+    """Many scenes' protocols on C MuJoCo, every (job, stack, page range) one lane of one batch
+    (at most `max_lanes` attempts per rollout call): `jobs` = [(method, policy, scenario,
+    paper, tilt)], as `run_protocols_mjx` takes them. Each attempt draws its noise from one
+    generator in lane order, so one job gives what `run_protocol` gives; more jobs give the
+    same protocol with other draws. `on_done(index, result)` is called as each job finishes.
+    Returns one SceneResult per job, in order."""
     rng = np.random.default_rng(seed)
     k = csim.cfg.geometry.n_sheets
-    lanes = np.array(protocol_lanes(scenario, batch, segments, single_attempts, k))
+    per_lane = [(j, r) for j, job in enumerate(jobs)
+                for r in protocol_lanes(job[2], batch, segments, single_attempts, k)]
+    lane_job = np.array([j for j, _ in per_lane], dtype=int)
+    lanes = np.array([r for _, r in per_lane], dtype=int).reshape(-1, 3)
     pages, page_end, limit = lanes[:, 0].copy(), lanes[:, 1], lanes[:, 2]
-    attempts = np.zeros(len(lanes), dtype=int)
-    done = np.zeros(len(lanes), dtype=bool)
-    successes, robot_s, infer_s = 0, 0.0, 0.0
+    counts_pages = np.array([jobs[j][2] != "single" for j in lane_job], dtype=bool)
+    n = len(lanes)
+    attempts, successes = np.zeros(n, int), np.zeros(n, int)
+    robot_s, infer_s = np.zeros(n), np.zeros(n)
+    done = np.zeros(n, dtype=bool)
+    results: list[SceneResult | None] = [None] * len(jobs)
     while not done.all():
-        live = np.nonzero(~done)[0]
-        # nominal paper, sensor noise and a gripper / surface-height error per attempt
-        scenes = [nominal_scene(scenario, paper, tilt, page=int(pages[i]), ft_noise_std=ft_noise,
-                                depth_noise_std_m=depth_noise).replace(
-                                    pad_offset_m=pad_offset_std * rng.standard_normal(2))
-                  for i in live]
-        models, states, obs, ends, div = csim.swipe(scenes, rng)
-        t = time.perf_counter()
-        values = np.asarray(policy(obs["depth"], obs["ft"]), dtype=np.float64)
-        infer_s += time.perf_counter() - t
-        si = values * np.array([1e-3, 1e-3, np.pi / 180, 1.0])
-        out = csim.attempt(models, scenes, states, ends, si)
-        moved = np.where(div, 0, out.sheets_moved)
-        successes += int(((out.mode == 0) & ~div).sum())
-        robot_s += float(out.duration_s.sum())
-        for j, i in enumerate(live):
-            attempts[i] += 1
-            if scenario != "single":
-                pages[i] += moved[j]
-            if (scenario != "single" and pages[i] >= page_end[i]) or attempts[i] >= limit[i]:
-                done[i] = True
-    return SceneResult(scenario, paper.name, tilt, method, int(attempts.sum()), successes,
-                       robot_s, infer_s)
+        for live in np.array_split(np.nonzero(~done)[0],
+                                   -(-int((~done).sum()) // max_lanes)):
+            # nominal paper, sensor noise and a gripper / surface-height error per attempt
+            scenes = [nominal_scene(jobs[lane_job[i]][2], jobs[lane_job[i]][3],
+                                    jobs[lane_job[i]][4], page=int(pages[i]),
+                                    ft_noise_std=ft_noise,
+                                    depth_noise_std_m=depth_noise).replace(
+                          pad_offset_m=pad_offset_std * rng.standard_normal(2))
+                      for i in live]
+            models, states, obs, ends, div = csim.swipe(scenes, rng)
+            values = np.zeros((len(live), 4))
+            for j in np.unique(lane_job[live]):   # one call per job, over its live lanes
+                sel = lane_job[live] == j
+                t = time.perf_counter()
+                values[sel] = np.asarray(jobs[j][1](obs["depth"][sel], obs["ft"][sel]),
+                                         dtype=np.float64)
+                infer_s[live[sel]] += (time.perf_counter() - t) / sel.sum()
+            si = values * np.array([1e-3, 1e-3, np.pi / 180, 1.0])
+            out = csim.attempt(models, scenes, states, ends, si)
+            moved = np.where(div, 0, out.sheets_moved)
+            successes[live] += (out.mode == 0) & ~div
+            robot_s[live] += out.duration_s
+            attempts[live] += 1
+            pages[live] += np.where(counts_pages[live], moved, 0)
+            done[live] = (counts_pages[live] & (pages[live] >= page_end[live])) | \
+                (attempts[live] >= limit[live])
+            for j in np.unique(lane_job[live]):
+                if results[j] is None and done[lane_job == j].all():
+                    sel = lane_job == j
+                    method, _, scenario, paper, tilt = jobs[j]
+                    results[j] = SceneResult(scenario, paper.name, tilt, method,
+                                             int(attempts[sel].sum()), int(successes[sel].sum()),
+                                             float(robot_s[sel].sum()),
+                                             float(infer_s[sel].sum()))
+                    if on_done is not None:
+                        on_done(j, results[j])
+    return results
 
 
 def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 4, sim_cfg=None,

@@ -232,6 +232,35 @@ def test_c_page_ranges_make_the_whole_books_attempts(policy_z, expect):
     assert (res.attempts, res.successes) == expect
 
 
+def test_c_protocols_of_many_jobs_in_one_batch_count_each_job_alone():
+    """Jobs batched as lanes of one C batch (and split into rollout calls of 5 lanes) give
+    each job the attempts and successes it gets alone; each policy sees only its own lanes;
+    on_done reports every job once."""
+    from flipbot_jax.evaluation import run_protocol, run_protocols_c
+
+    seen = {}
+
+    def policy(z):
+        def act(depth, ft):
+            seen.setdefault(z, []).append(len(depth))
+            return np.tile([0.0, z, 0.0, 1.0], (len(depth), 1))
+        return act
+
+    jobs = [("good", policy(3.0), "book", PRINTER, 0.0), ("bad", policy(-6.0), "book", PRINTER,
+            30.0), ("single", policy(3.0), "single", PRINTER, 0.0)]
+    alone = [run_protocol(_CountingCSimulator(), p, m, sc, pa, t, seed=0, batch=2, segments=3)
+             for m, p, sc, pa, t in jobs]
+    seen.clear()
+    done = []
+    together = run_protocols_c(_CountingCSimulator(), jobs, seed=0, batch=2, segments=3,
+                               max_lanes=5, on_done=lambda j, r: done.append(j))
+    assert [(r.method, r.tilt, r.attempts, r.successes) for r in together] == \
+        [(r.method, r.tilt, r.attempts, r.successes) for r in alone]
+    assert [(r.attempts, r.successes) for r in together[:2]] == [(2 * 57, 2 * 57), (2 * 240, 0)]
+    assert sorted(done) == [0, 1, 2]
+    assert max(n for calls in seen.values() for n in calls) <= 5
+
+
 @pytest.mark.parametrize("attempts", [1, 7, 50, 100, 200, 480])
 def test_wilson_interval_holds_the_rate_at_both_ends(attempts):
     from flipbot_jax.evaluation import SceneResult
@@ -242,3 +271,37 @@ def test_wilson_interval_holds_the_rate_at_both_ends(attempts):
         assert 0.0 <= lo <= r.sr <= hi <= 1.0
         if successes == attempts:
             assert hi == 1.0 and lo < 1.0
+
+
+def _bench(name):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "bench" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_fixed_action_search_draws_protocol_states_and_parses_its_flags():
+    """Stage 1 of the search: every book scene at pages spread over the flipped part of the
+    book, each with its own calibration offset; the binomial rule and the action lists."""
+    import math
+
+    search = _bench("fixed_action_search")
+    states, _ = search.stage1_states(4, seed=0, n_dynamic=3)
+    assert len(states) == 9 * 4
+    assert sorted({(p, t) for p, t, _, _ in states}) == sorted(
+        (p, t) for p in ("printer", "coated", "plastic") for t in (0.0, 30.0, 60.0))
+    assert [page for _, _, page, _ in states[:4]] == [0, 19, 37, 56]
+    offsets = np.array([np.asarray(sc.pad_offset_m) for *_, sc in states])
+    assert len(np.unique(offsets[:, 0])) == len(states) and np.abs(offsets).max() < 3e-3
+    assert math.isclose(search.binomial_cdf(72, 72, 0.885), 1.0)
+    assert math.isclose(search.binomial_cdf(1, 2, 0.5), 0.75)
+    assert search.binomial_cdf(59, 72, 0.885) > 0.01 > search.binomial_cdf(52, 72, 0.885)
+    assert search.action_list("-6,-4,1,1; 6,-4,0,1", "--exclude") == [(-6, -4, 1, 1),
+                                                                      (6, -4, 0, 1)]
+    for bad in ("-6,-4,1", "-6,-4,one,1"):
+        with pytest.raises(SystemExit, match="--exclude"):
+            search.action_list(bad, "--exclude")

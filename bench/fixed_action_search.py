@@ -15,7 +15,8 @@ stage 2 one scene at a time exactly as
     python eval.py --fixed-action=X,Z,THETA,1 --no-flexflip --scenario book --batch 2 --seed 0
 
 does (the same function, seed and lanes: the rows are those eval.py prints). `--exclude`
-leaves out of stage 2 actions whose protocol rows are known; `--reference` adds known ones to
+(and `--exclude-run`, an earlier run's JSON) leaves out of stage 2 actions whose protocol rows
+are known; `--reference` adds known ones to
 stage 2, to show how far its draws move a nine-book mean; `--screen` reuses an earlier run's
 stage 1. Every state and every protocol row
 is appended to `--out` as it finishes. The JSON gives stage 1's ranking, stage 2's nine-book
@@ -65,6 +66,8 @@ def parse_args(argv=None):
     ap.add_argument("--screen", default=None,
                     help="the JSON of an earlier run: reuse its stage 1 (same --states)")
     ap.add_argument("--exclude", default="", help="'X,Z,THETA,CLOSE;...' known: not rerun")
+    ap.add_argument("--exclude-run", action="append", default=[], metavar="JSON",
+                    help="an earlier run's JSON: its stage-2 actions are not rerun")
     ap.add_argument("--reference", default="",
                     help="'X,Z,THETA,CLOSE;...' known ones added to stage 2")
     ap.add_argument("--final", type=int, default=3,
@@ -78,6 +81,12 @@ def parse_args(argv=None):
     if args.plausible is not None and not (0 < args.plausible < 1 and 0 < args.alpha < 1):
         raise SystemExit("--plausible and --alpha must lie in (0, 1)")
     args.exclude = action_list(args.exclude, "--exclude")
+    for path in args.exclude_run:
+        try:
+            with open(path) as f:
+                args.exclude += [tuple(float(v) for v in a) for a, *_ in json.load(f)["stage2"]]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise SystemExit(f"--exclude-run {path}: not a fixed_action_search JSON ({err})")
     args.reference = action_list(args.reference, "--reference")
     return args
 
@@ -108,10 +117,10 @@ def binomial_cdf(k: int, n: int, p: float) -> float:
     return sum(math.comb(n, i) * p**i * (1 - p)**(n - i) for i in range(k + 1))
 
 
-def spearman(a, b) -> float:
+def spearman(a, b) -> float | None:
     ra = np.argsort(np.argsort(a)).astype(float)
     rb = np.argsort(np.argsort(b)).astype(float)
-    return float(np.corrcoef(ra, rb)[0, 1]) if len(a) > 2 else float("nan")
+    return float(np.corrcoef(ra, rb)[0, 1]) if len(a) > 2 else None
 
 
 def main(argv=None) -> int:
@@ -144,6 +153,9 @@ def main(argv=None) -> int:
     if args.screen:   # an earlier run's stage 1
         with open(args.screen) as f:
             earlier = json.load(f)
+        if earlier.get("seed", args.seed) != args.seed:
+            raise SystemExit(f"--screen {args.screen} drew its states with --seed "
+                             f"{earlier['seed']}, not {args.seed}")
         if earlier.get("stage1_states") != len(states):
             raise SystemExit(f"--screen {args.screen} screened {earlier.get('stage1_states')} "
                              f"states, not {len(states)} (--states {args.states})")
@@ -215,7 +227,8 @@ def main(argv=None) -> int:
     index = {tuple(v.tolist()): i for i, v in enumerate(values)}
     ran = list(protocol)
     result = {
-        "states_per_scene": args.states, "plausible": args.plausible, "alpha": args.alpha, "stage1_states": len(states), "n_actions": n,
+        "seed": args.seed, "states_per_scene": args.states, "plausible": args.plausible,
+        "alpha": args.alpha, "stage1_states": len(states), "n_actions": n,
         "stage1_top": [[values[i].tolist(), float(score[i])] for i in order[:40]],
         "stage1_score_of": {",".join(f"{v:g}" for v in values[i]): float(score[i])
                             for i in range(n)},

@@ -129,6 +129,8 @@ def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 10
     generator in lane order, so one job gives what `run_protocol` gives; more jobs give the
     same protocol with other draws. `on_done(index, result)` is called as each job finishes.
     Returns one SceneResult per job, in order."""
+    if not isinstance(max_lanes, int) or max_lanes < 1:
+        raise ValueError(f"max_lanes must be an integer >= 1, got {max_lanes!r}")
     rng = np.random.default_rng(seed)
     k = csim.cfg.geometry.n_sheets
     per_lane = [(j, r) for j, job in enumerate(jobs)

@@ -259,6 +259,8 @@ def test_c_protocols_of_many_jobs_in_one_batch_count_each_job_alone():
     assert [(r.attempts, r.successes) for r in together[:2]] == [(2 * 57, 2 * 57), (2 * 240, 0)]
     assert sorted(done) == [0, 1, 2]
     assert max(n for calls in seen.values() for n in calls) <= 5
+    with pytest.raises(ValueError, match="max_lanes"):
+        run_protocols_c(_CountingCSimulator(), jobs, seed=0, max_lanes=0)
 
 
 @pytest.mark.parametrize("attempts", [1, 7, 50, 100, 200, 480])

@@ -132,10 +132,7 @@ def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations):
 
     c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls_iterations)
     t0 = time.time()
-    models, states, obs, ends, _ = c.swipe([scene], np.random.default_rng(0))
-    n = len(actions_si)
-    out = c.attempt(models * n, [scene] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
-                    actions_si)
+    out, obs = c.every_action(scene, actions_si, np.random.default_rng(0))
     return dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),
                 final_drag_m=np.asarray(out.final_drag_m),
                 ft=obs["ft"][0].tolist(), wall_s=time.time() - t0,

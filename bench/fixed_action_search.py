@@ -113,6 +113,11 @@ def stage1_states(states: int, seed: int, n_dynamic: int):
     return out, rng
 
 
+def action_key(values) -> str:
+    """(-6, -4, 1, 1) -> '-6,-4,1,1', as `--exclude` and the JSON's `stage1_score_of` spell it."""
+    return ",".join(f"{float(v):g}" for v in values)
+
+
 def binomial_cdf(k: int, n: int, p: float) -> float:
     return sum(math.comb(n, i) * p**i * (1 - p)**(n - i) for i in range(k + 1))
 
@@ -130,6 +135,7 @@ def main(argv=None) -> int:
     from flipbot_jax.evaluation import run_protocol, run_protocols_c
     from flipbot_jax.papers import load_paper
     from flipbot_jax.sim import physics_variant
+    from eval import fixed_policy
 
     sim_cfg = physics_variant("default").with_solver(None, None)   # eval.py's physics
     csim = CSimulator(sim_cfg)
@@ -159,15 +165,13 @@ def main(argv=None) -> int:
         if earlier.get("stage1_states") != len(states):
             raise SystemExit(f"--screen {args.screen} screened {earlier.get('stage1_states')} "
                              f"states, not {len(states)} (--states {args.states})")
-        key = [",".join(f"{v:g}" for v in row) for row in values]
-        ones = np.array([earlier["stage1_score_of"][k] for k in key]) * len(states)
+        ones = np.array([earlier["stage1_score_of"][action_key(row)] for row in values]) \
+            * len(states)
         states_to_run = []
     else:
         states_to_run = states
     for i, (paper, tilt, page, scene) in enumerate(states_to_run):
-        models, st, _, ends, _ = csim.swipe([scene], rng)
-        out = csim.attempt(models * n, [scene] * n, np.repeat(st, n, 0), np.repeat(ends, n, 0),
-                           actions_si)
+        out, _ = csim.every_action(scene, actions_si, rng)
         one = (np.asarray(out.mode) == 0) & ~np.asarray(out.diverged)
         ones += one
         note({"stage": 1, "paper": paper, "tilt": tilt, "page": page,
@@ -191,9 +195,8 @@ def main(argv=None) -> int:
 
     scenes = [(load_paper(paper), tilt) for paper in PAPERS for tilt in TILTS]
 
-    def fixed(a):
-        v = np.array(a)
-        return lambda depth, ft: np.broadcast_to(v, (len(depth), 4))
+    def fixed(a):   # eval.py's --fixed-action policy
+        return fixed_policy(action_key(a))
 
     # stage 2: every chosen action's nine books as lanes of one batch (other draws than eval's)
     print(f"stage 2: {len(chosen)} actions through the protocol", file=sys.stderr, flush=True)
@@ -230,8 +233,7 @@ def main(argv=None) -> int:
         "seed": args.seed, "states_per_scene": args.states, "plausible": args.plausible,
         "alpha": args.alpha, "stage1_states": len(states), "n_actions": n,
         "stage1_top": [[values[i].tolist(), float(score[i])] for i in order[:40]],
-        "stage1_score_of": {",".join(f"{v:g}" for v in values[i]): float(score[i])
-                            for i in range(n)},
+        "stage1_score_of": {action_key(values[i]): float(score[i]) for i in range(n)},
         "stage2": [[list(a), protocol[a], float(score[index[a]])] for a in ran],
         "stage2_rank_correlation": spearman([score[index[a]] for a in ran],
                                             [protocol[a] for a in ran]),

@@ -126,6 +126,16 @@ class CSimulator:
         obs = dict(depth=np.stack(depths).astype(np.float32), ft=ft.astype(np.float32))
         return models, states, obs, np.stack(ends), diverged
 
+    def every_action(self, scene: SceneParams, actions_si: np.ndarray,
+                     rng: np.random.Generator):
+        """One swipe in `scene`, then each of the (n, 4) actions (SI units) from its end
+        state: the outcome per action and the swipe's observation dict."""
+        models, states, obs, ends, _ = self.swipe([scene], rng)
+        n = len(actions_si)
+        out = self.attempt(models * n, [scene] * n, np.repeat(states, n, 0),
+                           np.repeat(ends, n, 0), actions_si)
+        return out, obs
+
     def attempt(self, models: list, scenes: list[SceneParams], states: np.ndarray,
                 end_poses: np.ndarray, actions_si: np.ndarray) -> outcome.Outcome:
         """Run (n, 4) actions (SI units) from the post-swipe states; outcome per attempt."""

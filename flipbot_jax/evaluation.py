@@ -69,6 +69,14 @@ class SceneResult:
                     sr=self.sr, sr_low=lo, sr_high=hi, pph=self.pph, attempts=self.attempts)
 
 
+def _job_result(job, lanes, attempts, successes, robot_s, infer_s) -> SceneResult:
+    """One job's SceneResult from its lanes (a boolean mask) of the per-lane tallies."""
+    method, _, scenario, paper, tilt = job
+    return SceneResult(scenario, paper.name, float(tilt), method, int(attempts[lanes].sum()),
+                       int(successes[lanes].sum()), float(robot_s[lanes].sum()),
+                       float(infer_s[lanes].sum()))
+
+
 def _check_segments(segments) -> None:
     if not isinstance(segments, int) or segments < 1:
         raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
@@ -173,12 +181,8 @@ def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 10
                 (attempts[live] >= limit[live])
             for j in np.unique(lane_job[live]):
                 if results[j] is None and done[lane_job == j].all():
-                    sel = lane_job == j
-                    method, _, scenario, paper, tilt = jobs[j]
-                    results[j] = SceneResult(scenario, paper.name, tilt, method,
-                                             int(attempts[sel].sum()), int(successes[sel].sum()),
-                                             float(robot_s[sel].sum()),
-                                             float(infer_s[sel].sum()))
+                    results[j] = _job_result(jobs[j], lane_job == j, attempts, successes,
+                                             robot_s, infer_s)
                     if on_done is not None:
                         on_done(j, results[j])
     return results
@@ -252,12 +256,7 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
         for j in sorted(set(lane_job[finished])):
             lanes = lane_job == j
             if results[j] is None and not live[lanes].any():
-                method, _, scenario, paper, tilt = jobs[j]
-                results[j] = SceneResult(scenario, paper.name, float(tilt), method,
-                                         int(attempts[lanes].sum()),
-                                         int(successes[lanes].sum()),
-                                         float(robot_s[lanes].sum()),
-                                         float(infer_s[lanes].sum()))
+                results[j] = _job_result(jobs[j], lanes, attempts, successes, robot_s, infer_s)
                 if on_done is not None:
                     on_done(j, results[j])
     return results

@@ -51,6 +51,11 @@ def main(argv=None) -> int:
                          "longest lane on a GPU); the single scene's attempts are shared over "
                          "--batch x --segments copies")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--c-one-batch", action="store_true",
+                    help="C physics: every scene of every method as lanes of one batch (at "
+                         "most 512 attempts per rollout call) instead of one scene at a time; "
+                         "faster on many cores, the same protocol with other noise draws "
+                         "(still the same for the same seed)")
     ap.add_argument("--solver-iterations", type=int, default=None,
                     help="Newton iterations of the physics (default: the model's, 16)")
     ap.add_argument("--ls-iterations", type=int, default=None,
@@ -157,14 +162,23 @@ def main(argv=None) -> int:
         run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
                            for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
                           sim_cfg=sim_cfg, on_done=finished, segments=args.segments, **offset)
-    csim = None
-    for i, ((name, make_policy), scenario, paper, tilt, ph) in enumerate(jobs):
-        if ph != "c":
-            continue
-        csim = csim or CSimulator(sim_cfg)
-        res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt, args.seed,
-                           args.single_attempts, args.batch, segments=args.segments, **offset)
-        record(i, res.row() | {"physics": "c"})
+    c_jobs = [i for i, job in enumerate(jobs) if job[4] == "c"]
+    if c_jobs and args.c_one_batch:
+        from flipbot_jax.evaluation import run_protocols_c
+
+        run_protocols_c(CSimulator(sim_cfg),
+                        [(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
+                         for i in c_jobs], args.seed, args.single_attempts, args.batch,
+                        segments=args.segments, **offset,
+                        on_done=lambda k, res: record(c_jobs[k], res.row() | {"physics": "c"}))
+    elif c_jobs:   # one scene at a time: the draws of the tables in RESULTS.md
+        csim = CSimulator(sim_cfg)
+        for i in c_jobs:
+            (name, make_policy), scenario, paper, tilt, _ = jobs[i]
+            res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt,
+                               args.seed, args.single_attempts, args.batch,
+                               segments=args.segments, **offset)
+            record(i, res.row() | {"physics": "c"})
     bar.close()
     from flipbot_jax.table import write_all
 

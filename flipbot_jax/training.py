@@ -410,8 +410,17 @@ def _read_rows(path: Path, upto: int) -> list[dict]:
     if not path.exists():
         return []
     with path.open() as f:
-        rows = [{k: float(v) for k, v in r.items() if v != ""} for r in csv.DictReader(f)]
+        rows = [{k: _number(v) for k, v in r.items() if v != ""} for r in csv.DictReader(f)]
     return [r for r in rows if r["iteration"] <= upto]
+
+
+def _number(text: str) -> int | float:
+    """A CSV cell as it was written: counts stay integers, so a resumed run's rows read as a
+    straight run's."""
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
 
 
 def _tensorboard(out: Path):

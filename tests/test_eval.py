@@ -53,6 +53,42 @@ def test_same_seed_same_table_and_outputs(capsys, tmp_path):
     assert (tmp_path / "a" / "table.png").stat().st_size > 1000
 
 
+def test_c_one_batch_same_seed_same_rows_and_one_scene_as_scene_by_scene(capsys, tmp_path,
+                                                                        monkeypatch):
+    """--c-one-batch runs the scenes as lanes of one batch: reproducible per seed, every scene
+    reported in the table's order, and one scene alone gives what the default loop gives."""
+    from flipbot_jax import evaluation
+
+    batches = []
+    one_batch = evaluation.run_protocols_c
+
+    def counted(csim, jobs, *args, **kwargs):
+        batches.append(len(jobs))
+        return one_batch(csim, jobs, *args, **kwargs)
+
+    monkeypatch.setattr(evaluation, "run_protocols_c", counted)
+
+    def rows(out, *extra):
+        return [{k: r[k] for k in ("scenario", "paper", "tilt", "method", "sr", "attempts")}
+                for r in run_eval(capsys, tmp_path / out, *extra)]
+
+    first = rows("a", "--c-one-batch")
+    assert first == rows("b", "--c-one-batch")
+    assert [(r["paper"], r["attempts"]) for r in first] == [("printer", 4), ("plastic", 4)]
+    assert not (tmp_path / "a" / "rows_so_far.jsonl").exists()   # the table was written
+    assert batches == [2, 2]   # both scenes in one call, each run
+    def one_scene(out, *extra):
+        args = ["--scenario", "single", "--paper", "coated", "--tilt", "60", "--batch", "2",
+                "--single-attempts", "6", "--seed", "5", "--out", str(tmp_path / out), "--json"]
+        assert eval_cli.main(args + list(extra)) == 0
+        (row,) = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        return {k: row[k] for k in ("sr", "sr_low", "attempts")}
+
+    batches.clear()
+    assert one_scene("c") == one_scene("d", "--c-one-batch")
+    assert batches == [1, 1]   # run_protocol's one job, then the flag's
+
+
 @pytest.mark.parametrize("args, message", [
     (["--paper", "cardboard"], "unknown paper"),
     (["--tilt", "80"], "tilt"),

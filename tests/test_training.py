@@ -64,7 +64,10 @@ def test_resume_equals_straight_run(tmp_path):
     assert ca["iteration"] == cb["iteration"] == 4 and ca["attempts"] == cb["attempts"]
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))   # bitwise on the CPU
-    rows = lambda p: [r["success_rate"] for r in csv.DictReader((p / "metrics.csv").open())]
+    def rows(run):   # every cell but the wall-clock ones, as written
+        return [{k: v for k, v in r.items() if k not in ("wall_s", "attempts_per_s")}
+                for r in csv.DictReader((run / "metrics.csv").open())]
+
     assert rows(straight) == rows(split)
     assert (split / "learning_curve.png").exists() and (split / "export" / "weights.npz").exists()
 

@@ -152,6 +152,11 @@ def main(argv=None) -> int:
         if args.json:   # the bar is off: progress on stderr
             print(f"eval.py: {done}/{len(jobs)} scenes done, {time.time() - t_start:.0f} s",
                   file=sys.stderr, flush=True)
+
+    def protocol_job(i):   # (method, policy, scenario, paper, tilt), as the runners take it
+        (name, make_policy), scenario, paper, tilt, _ = jobs[i]
+        return name, make_policy(paper), scenario, paper, tilt
+
     mjx_jobs = [i for i, job in enumerate(jobs) if job[4] == "mjx"]
     if mjx_jobs:   # every MJX scene as lanes of one batch: one compiled step serves them all
         from flipbot_jax.evaluation import run_protocols_mjx
@@ -159,25 +164,23 @@ def main(argv=None) -> int:
         def finished(k, res):
             record(mjx_jobs[k], res.row() | {"physics": "mjx"})
 
-        run_protocols_mjx([(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
-                           for i in mjx_jobs], args.seed, args.single_attempts, args.batch,
+        run_protocols_mjx([protocol_job(i) for i in mjx_jobs], args.seed,
+                          args.single_attempts, args.batch,
                           sim_cfg=sim_cfg, on_done=finished, segments=args.segments, **offset)
     c_jobs = [i for i, job in enumerate(jobs) if job[4] == "c"]
     if c_jobs and args.c_one_batch:
         from flipbot_jax.evaluation import run_protocols_c
 
-        run_protocols_c(CSimulator(sim_cfg),
-                        [(jobs[i][0][0], jobs[i][0][1](jobs[i][2])) + jobs[i][1:4]
-                         for i in c_jobs], args.seed, args.single_attempts, args.batch,
-                        segments=args.segments, **offset,
+        run_protocols_c(CSimulator(sim_cfg), [protocol_job(i) for i in c_jobs], args.seed,
+                        args.single_attempts, args.batch, segments=args.segments, **offset,
                         on_done=lambda k, res: record(c_jobs[k], res.row() | {"physics": "c"}))
     elif c_jobs:   # one scene at a time: the draws of the tables in RESULTS.md
         csim = CSimulator(sim_cfg)
         for i in c_jobs:
-            (name, make_policy), scenario, paper, tilt, _ = jobs[i]
-            res = run_protocol(csim, make_policy(paper), name, scenario, paper, tilt,
-                               args.seed, args.single_attempts, args.batch,
-                               segments=args.segments, **offset)
+            name, policy, scenario, paper, tilt = protocol_job(i)
+            res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
+                               args.single_attempts, args.batch, segments=args.segments,
+                               **offset)
             record(i, res.row() | {"physics": "c"})
     bar.close()
     from flipbot_jax.table import write_all

@@ -130,7 +130,7 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from flipbot_jax.cmujoco import CSimulator
-    from flipbot_jax.evaluation import run_protocol
+    from flipbot_jax.evaluation import run_protocols_c
 
     physics = args.physics or ["c"]
     jobs = [(m, s, p, t, ph) for m in methods for s in scenarios for p in papers for t in tilts
@@ -168,20 +168,13 @@ def main(argv=None) -> int:
                           args.single_attempts, args.batch,
                           sim_cfg=sim_cfg, on_done=finished, segments=args.segments, **offset)
     c_jobs = [i for i, job in enumerate(jobs) if job[4] == "c"]
-    if c_jobs and args.c_one_batch:
-        from flipbot_jax.evaluation import run_protocols_c
-
-        run_protocols_c(CSimulator(sim_cfg), [protocol_job(i) for i in c_jobs], args.seed,
-                        args.single_attempts, args.batch, segments=args.segments, **offset,
-                        on_done=lambda k, res: record(c_jobs[k], res.row() | {"physics": "c"}))
-    elif c_jobs:   # one scene at a time: the draws of the tables in RESULTS.md
-        csim = CSimulator(sim_cfg)
-        for i in c_jobs:
-            name, policy, scenario, paper, tilt = protocol_job(i)
-            res = run_protocol(csim, policy, name, scenario, paper, tilt, args.seed,
-                               args.single_attempts, args.batch, segments=args.segments,
-                               **offset)
-            record(i, res.row() | {"physics": "c"})
+    # one batch of every C scene, or one scene at a time (the draws of RESULTS.md's tables)
+    batches = [c_jobs] if args.c_one_batch else [[i] for i in c_jobs]
+    csim = CSimulator(sim_cfg) if c_jobs else None
+    for group in filter(None, batches):
+        run_protocols_c(csim, [protocol_job(i) for i in group], args.seed, args.single_attempts,
+                        args.batch, segments=args.segments, **offset,
+                        on_done=lambda k, res: record(group[k], res.row() | {"physics": "c"}))
     bar.close()
     from flipbot_jax.table import write_all
 

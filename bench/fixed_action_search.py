@@ -94,9 +94,9 @@ def parse_args(argv=None):
 def stage1_states(states: int, seed: int, n_dynamic: int):
     """(paper, tilt, scene) for each state: pages evenly over the flipped part of the book, a
     calibration offset and sensor noise as the protocol draws them."""
-    from flipbot_jax.evaluation import _NOISE
+    from flipbot_jax.evaluation import attempt_scene
     from flipbot_jax.papers import load_paper
-    from flipbot_jax.scene import DEFAULT_PAGES, nominal_scene
+    from flipbot_jax.scene import DEFAULT_PAGES
 
     rng = np.random.default_rng(seed)
     usable = DEFAULT_PAGES["book"] - n_dynamic
@@ -105,10 +105,7 @@ def stage1_states(states: int, seed: int, n_dynamic: int):
     for paper in PAPERS:
         for tilt in TILTS:
             for page in pages:
-                scene = nominal_scene("book", load_paper(paper), tilt, page=int(page),
-                                      ft_noise_std=_NOISE.ft_noise_std,
-                                      depth_noise_std_m=_NOISE.depth_noise_std_m).replace(
-                    pad_offset_m=_NOISE.pad_offset_std_m * rng.standard_normal(2))
+                scene = attempt_scene("book", load_paper(paper), tilt, page, rng)
                 out.append((paper, tilt, int(page), scene))
     return out, rng
 

@@ -28,7 +28,7 @@ import numpy as np
 from flipbot_jax.cmujoco import CSimulator
 from flipbot_jax.env import SceneDistribution
 from flipbot_jax.papers import Paper
-from flipbot_jax.scene import DEFAULT_PAGES, nominal_scene
+from flipbot_jax.scene import DEFAULT_PAGES, SceneParams, nominal_scene
 
 # the protocols' sensor noise and gripper offset per attempt: those training draws by default
 _NOISE = SceneDistribution()
@@ -75,6 +75,17 @@ def _job_result(job, lanes, attempts, successes, robot_s, infer_s) -> SceneResul
     return SceneResult(scenario, paper.name, float(tilt), method, int(attempts[lanes].sum()),
                        int(successes[lanes].sum()), float(robot_s[lanes].sum()),
                        float(infer_s[lanes].sum()))
+
+
+def attempt_scene(scenario: str, paper: Paper, tilt: float, page: int,
+                  rng: np.random.Generator, ft_noise: float = _NOISE.ft_noise_std,
+                  depth_noise: float = _NOISE.depth_noise_std_m,
+                  pad_offset_std: float = _NOISE.pad_offset_std_m) -> SceneParams:
+    """The scene of one protocol attempt: the nominal paper at `page`, the sensors' noise, and
+    a gripper / surface-height error (x and z) drawn from `rng`."""
+    return nominal_scene(scenario, paper, tilt, page=int(page), ft_noise_std=ft_noise,
+                         depth_noise_std_m=depth_noise).replace(
+        pad_offset_m=pad_offset_std * rng.standard_normal(2))
 
 
 def _check_segments(segments) -> None:
@@ -155,13 +166,8 @@ def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 10
     while not done.all():
         for live in np.array_split(np.nonzero(~done)[0],
                                    -(-int((~done).sum()) // max_lanes)):
-            # nominal paper, sensor noise and a gripper / surface-height error per attempt
-            scenes = [nominal_scene(jobs[lane_job[i]][2], jobs[lane_job[i]][3],
-                                    jobs[lane_job[i]][4], page=int(pages[i]),
-                                    ft_noise_std=ft_noise,
-                                    depth_noise_std_m=depth_noise).replace(
-                          pad_offset_m=pad_offset_std * rng.standard_normal(2))
-                      for i in live]
+            scenes = [attempt_scene(*jobs[lane_job[i]][2:], pages[i], rng, ft_noise,
+                                    depth_noise, pad_offset_std) for i in live]
             models, states, obs, ends, div = csim.swipe(scenes, rng)
             values = np.zeros((len(live), 4))
             for j in np.unique(lane_job[live]):   # one call per job, over its live lanes
@@ -219,9 +225,7 @@ def run_protocols_mjx(jobs, seed: int, single_attempts: int = 100, batch: int = 
     reset_to, step, grid = physics or _mjx_physics(sim_cfg, n, pad_offset_std)
     rng = np.random.default_rng(seed)
     lane_job = np.repeat(np.arange(n_jobs), per_job)
-    scenes = [nominal_scene(jobs[j][2], jobs[j][3], jobs[j][4], page=int(first),
-                            ft_noise_std=ft_noise, depth_noise_std_m=depth_noise).replace(
-                                pad_offset_m=pad_offset_std * rng.standard_normal(2))
+    scenes = [attempt_scene(*jobs[j][2:], first, rng, ft_noise, depth_noise, pad_offset_std)
               for j, first in zip(lane_job, lane_ranges[:, 0])]
     state = reset_to(jax.tree.map(jnp.asarray, stack_scenes(scenes)), jax.random.PRNGKey(seed))
     page_end, limit = lane_ranges[:, 1], lane_ranges[:, 2]

@@ -54,8 +54,9 @@ def main(argv=None) -> int:
     ap.add_argument("--c-one-batch", action="store_true",
                     help="C physics: every scene of every method as lanes of one batch (at "
                          "most 512 attempts per rollout call) instead of one scene at a time; "
-                         "faster on many cores, the same protocol with other noise draws "
-                         "(still the same for the same seed)")
+                         "faster where a scene has fewer lanes than the machine has cores; the "
+                         "same protocol with other noise draws (still the same for the same "
+                         "seed)")
     ap.add_argument("--solver-iterations", type=int, default=None,
                     help="Newton iterations of the physics (default: the model's, 16)")
     ap.add_argument("--ls-iterations", type=int, default=None,

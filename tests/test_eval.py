@@ -77,6 +77,7 @@ def test_c_one_batch_same_seed_same_rows_and_one_scene_as_scene_by_scene(capsys,
     assert [(r["paper"], r["attempts"]) for r in first] == [("printer", 4), ("plastic", 4)]
     assert not (tmp_path / "a" / "rows_so_far.jsonl").exists()   # the table was written
     assert batches == [2, 2]   # both scenes in one call, each run
+
     def one_scene(out, *extra):
         args = ["--scenario", "single", "--paper", "coated", "--tilt", "60", "--batch", "2",
                 "--single-attempts", "6", "--seed", "5", "--out", str(tmp_path / out), "--json"]
@@ -86,7 +87,7 @@ def test_c_one_batch_same_seed_same_rows_and_one_scene_as_scene_by_scene(capsys,
 
     batches.clear()
     assert one_scene("c") == one_scene("d", "--c-one-batch")
-    assert batches == [1, 1]   # run_protocol's one job, then the flag's
+    assert batches == [1, 1]   # scene by scene, then the flag's: one job each
 
 
 @pytest.mark.parametrize("args, message", [

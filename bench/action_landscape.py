@@ -5,10 +5,12 @@
     python bench/action_landscape.py --table --json             # best action per paper x tilt
     python bench/action_landscape.py --table --physics c --closed-only --pages 0,25,50 \
         --c-iterations 16 --c-ls-iterations 10 --json           # every action over 27 states
+    python bench/action_landscape.py --physics c --closed-only --z-mm=-16,-5 --json   # deeper
 
 The outcome of each action comes from the simulated physics (MJX and/or C MuJoCo); `counts`
-tallies none / one / several (dropped counts as none), `best_action` is the grid action that
-singulates with the largest margin (the centre of the widest one-sheet band in z).
+tallies none / one / several (dropped counts as none), `counts_by_z` the same for each press
+depth of the grid, `best_action` is the grid action that singulates with the largest margin (the
+centre of the widest one-sheet band in z).
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ def parse_args(argv=None):
     ap.add_argument("--closed-only", action="store_true",
                     help="only actions that close the gripper (open ones take nothing)")
     ap.add_argument("--coarse", action="store_true", help="x 3 x z 13 x theta 2 (quick look)")
+    ap.add_argument("--z-mm", default=None,
+                    help="LOW,HIGH press depths of the grid in mm, 1 mm apart (default: the "
+                         "paper's -6,6); e.g. --z-mm=-16,-5 presses deeper than the paper did")
     ap.add_argument("--repeats", type=int, default=1,
                     help="copies of each action in the batch (checks identical outcomes)")
     ap.add_argument("--physics-variant", default="default",
@@ -57,8 +62,22 @@ def parse_args(argv=None):
                     help="with --table: comma-separated pages, each scene at each (a screen "
                          "of every action over whole books' states)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
+    ap.add_argument("--plot", default=None,
+                    help="with --table: PNG of none / one / several against press depth, one "
+                         "panel per paper x tilt")
     ap.add_argument("--json", action="store_true")
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    if args.plot and not args.table:
+        ap.error("--plot needs --table")
+    if args.z_mm is not None:
+        try:
+            lo, hi = (int(v) for v in args.z_mm.split(","))
+            if lo > hi:
+                raise ValueError
+        except ValueError:
+            ap.error(f"--z-mm takes LOW,HIGH integers (mm) with LOW <= HIGH, got {args.z_mm!r}")
+        args.z_mm = (lo, hi)
+    return args
 
 
 def make_sim_config(args):
@@ -78,7 +97,9 @@ def make_sim_config(args):
 def grid_actions(args):
     from flipbot_jax.actions import ActionGrid
 
-    grid = ActionGrid(x_steps=3, theta_steps=2) if args.coarse else ActionGrid()
+    z = {} if args.z_mm is None else dict(z_mm=tuple(float(v) for v in args.z_mm),
+                                          z_steps=args.z_mm[1] - args.z_mm[0] + 1)
+    grid = ActionGrid(x_steps=3, theta_steps=2, **z) if args.coarse else ActionGrid(**z)
     values = grid.all_values(closed_only=args.closed_only)
     return grid, values
 
@@ -124,6 +145,7 @@ def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
     modes = np.asarray(out.mode).reshape(len(actions_si), repeats)
     return dict(moved=moved[:, 0], modes=modes[:, 0], ft=np.asarray(ft).tolist(), wall_s=wall,
                 identical=bool((moved == moved[:, :1]).all()),
+                identical_fraction=float((moved == moved[:, :1]).all(axis=1).mean()),
                 diverged=int(np.asarray(out.diverged).sum()), device=str(jax.devices()[0]))
 
 
@@ -143,6 +165,13 @@ def summarise(values, moved):
     counts = {"none": int((moved == 0).sum()), "one": int((moved == 1).sum()),
               "several": int((moved >= 2).sum())}
     return counts, best_action(values, moved)
+
+
+def counts_by_z(values, moved):
+    """{z in mm: [none, one, several]} over the grid's other coordinates."""
+    return {f"{z:g}": [int(((values[:, 1] == z) & cond).sum())
+                       for cond in (moved == 0, moved == 1, moved >= 2)]
+            for z in sorted(set(values[:, 1].tolist()))}
 
 
 def best_action(values, moved):
@@ -190,14 +219,17 @@ def one_landscape(args, scenario, paper, tilt):
                                 args.c_ls_iterations)
     for name, r in runs.items():
         counts, best = summarise(values, r["moved"])
-        entry = {"counts": counts, "best_action": best, "wall_s": round(r["wall_s"], 2),
+        entry = {"counts": counts, "counts_by_z": counts_by_z(values, r["moved"]),
+                 "best_action": best, "wall_s": round(r["wall_s"], 2),
                  "diverged": r["diverged"], "ft_after_swipe": r["ft"]}
         if "identical" in r:
             entry["identical_in_batch"] = r["identical"]
+            entry["identical_fraction"] = r["identical_fraction"]   # of actions, over repeats
             entry["device"] = r["device"]
         result[name] = entry
     main = runs.get("mjx") or runs["c"]
     result["counts"] = result["mjx" if "mjx" in runs else "c"]["counts"]
+    result["counts_by_z"] = result["mjx" if "mjx" in runs else "c"]["counts_by_z"]
     result["best_action"] = result["mjx" if "mjx" in runs else "c"]["best_action"]
     if len(runs) == 2:
         result["agreement"] = float((runs["mjx"]["moved"].clip(0, 2)
@@ -206,6 +238,37 @@ def one_landscape(args, scenario, paper, tilt):
     result["moved"] = main["moved"].tolist()
     result["action_values"] = values.tolist()
     return result
+
+
+def plot_depth_profiles(rows, path):
+    """One panel per table row: how many (x, theta) columns take none / one / several at each z."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    papers = sorted({r["paper"] for r in rows}, key=[r["paper"] for r in rows].index)
+    tilts = sorted({r["tilt"] for r in rows})
+    fig, axes = plt.subplots(len(papers), len(tilts), figsize=(3.2 * len(tilts),
+                             2.4 * len(papers)), sharex=True, sharey=True, squeeze=False)
+    for r in rows:
+        ax = axes[papers.index(r["paper"])][tilts.index(r["tilt"])]
+        z = np.array([float(k) for k in r["counts_by_z"]])
+        c = np.array(list(r["counts_by_z"].values()))
+        bottom = np.zeros(len(z))
+        for i, (label, colour) in enumerate((("none", "0.75"), ("one", "tab:green"),
+                                             ("several", "tab:red"))):
+            ax.bar(z, c[:, i], bottom=bottom, width=0.9, color=colour, label=label)
+            bottom += c[:, i]
+        ax.set_title(f"{r['paper']}, {r['tilt']:g} deg, page {r['page']}", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("press depth z (mm)")
+    for row in axes:
+        row[0].set_ylabel("grid columns")
+    axes[0][0].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def solver_settings(args) -> dict:
@@ -233,7 +296,7 @@ def main(argv=None):
                     r = one_landscape(args, "book", paper, tilt)
                     ones.append(np.array(r["moved"]) == 1)
                     rows.append({k: r[k] for k in ("paper", "tilt", "page", "counts",
-                                                   "best_action")}
+                                                   "counts_by_z", "best_action")}
                                 | ({"agreement": r["agreement"]} if "agreement" in r else {}))
                     print(f"{paper:8s} {tilt:4.0f} page {page:3d}  {r['counts']}  "
                           f"best {r['best_action']}", file=sys.stderr, flush=True)
@@ -248,6 +311,9 @@ def main(argv=None):
                "top_fixed_actions": [[values[i].tolist(), float(mean_one[i])]
                                      for i in np.argsort(-mean_one, kind="stable")[:25]],
                "settings": solver_settings(args)}
+        if args.plot:
+            plot_depth_profiles(rows, args.plot)
+            out["plot"] = args.plot
     else:
         out = one_landscape(args, args.scenario, args.paper, args.tilt)
         out["settings"] = solver_settings(args)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
 #   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape compile
-#                                            # warp_scaling warp_throughput warp_landscape (MuJoCo Warp: needs warp-lang)
+#                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
+#                                            # (MuJoCo Warp: needs warp-lang)
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads), each book or box as $SEGMENTS page ranges
 # side by side (default 6).
@@ -36,6 +37,8 @@ for job in "$@"; do case $job in
   landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
   warp_scaling) run warp_scaling 300 bench/physics_scaling.py --json --batches 4096,16384 --repeats 2 --impl warp ;;
   warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
+  warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
+  warp_scaling_large) run warp_scaling_large 240 bench/physics_scaling.py --json --batches 32768,65536 --repeats 2 --impl warp ;;
   warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json ;;
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
   *) echo "unknown job $job" >> "$log" ;;

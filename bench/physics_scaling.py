@@ -39,10 +39,6 @@ def main(argv=None):
 
     import dataclasses
 
-    import jax
-    import jax.numpy as jnp
-
-    from flipbot_jax import schedule
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import physics_variant
 
@@ -51,12 +47,25 @@ def main(argv=None):
                                tilts_deg=(0.0, 30.0, 60.0))
     sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
                                                                 args.ls_iterations)
-    sim_cfg = dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=max(batches))
-    env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
+    attempt_steps = sim_cfg.motion.attempt_steps
+    n_steps = args.steps or attempt_steps
+    if not 1 <= n_steps <= attempt_steps:
+        raise SystemExit(f"--steps must be in [1, {attempt_steps}] (one attempt)")
+    for batch in batches:
+        # Warp's contact buffers are sized for the batch (warp_max_batch): one env per batch
+        env = PaperStackEnv(EnvConfig(sim=dataclasses.replace(
+            sim_cfg, impl=args.impl, warp_max_batch=batch), scenes=scenes))
+        measure(env, batch, n_steps, args)
+
+
+def measure(env, batch, n_steps, args):
+    """Compile and time `args.repeats` batched rollouts of `n_steps`; print one JSON row."""
+    import jax
+    import jax.numpy as jnp
+
+    from flipbot_jax import schedule
+
     sim, motion = env.sim, env.cfg.sim.motion
-    n_steps = args.steps or motion.attempt_steps
-    if not 1 <= n_steps <= motion.attempt_steps:
-        raise SystemExit(f"--steps must be in [1, {motion.attempt_steps}] (one attempt)")
 
     def one(key):
         k_scene, k_act = jax.random.split(key)
@@ -72,25 +81,23 @@ def main(argv=None):
         return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
 
     run = jax.jit(lambda key, n: jax.vmap(one)(jax.random.split(key, n)), static_argnums=1)
-    for batch in batches:
-        t0 = time.time()
-        compiled = run.lower(jax.random.PRNGKey(0), batch).compile()
-        compile_s = time.time() - t0
-        jax.block_until_ready(compiled(jax.random.PRNGKey(1)))  # warm
-        t0 = time.time()
-        for i in range(args.repeats):
-            out = compiled(jax.random.PRNGKey(2 + i))
-        jax.block_until_ready(out)
-        wall = (time.time() - t0) / args.repeats
-        row = {"device": str(jax.devices()[0].device_kind), "batch": batch, "steps": n_steps,
-               "physics_steps_per_s": batch * n_steps / wall,
-               "batched_step_ms": 1e3 * wall / n_steps, "compile_s": compile_s,
-               "solver_iterations": env.cfg.sim.geometry.solver_iterations,
-               "ls_iterations": env.cfg.sim.geometry.ls_iterations,
-               "physics_variant": args.physics_variant, "impl": args.impl,
-               "xla_flags": os.environ.get("XLA_FLAGS", "")}
-        print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
-
+    t0 = time.time()
+    compiled = run.lower(jax.random.PRNGKey(0), batch).compile()
+    compile_s = time.time() - t0
+    jax.block_until_ready(compiled(jax.random.PRNGKey(1)))  # warm
+    t0 = time.time()
+    for i in range(args.repeats):
+        out = compiled(jax.random.PRNGKey(2 + i))
+    jax.block_until_ready(out)
+    wall = (time.time() - t0) / args.repeats
+    row = {"device": str(jax.devices()[0].device_kind), "batch": batch, "steps": n_steps,
+           "physics_steps_per_s": batch * n_steps / wall,
+           "batched_step_ms": 1e3 * wall / n_steps, "compile_s": compile_s,
+           "solver_iterations": env.cfg.sim.geometry.solver_iterations,
+           "ls_iterations": env.cfg.sim.geometry.ls_iterations,
+           "physics_variant": args.physics_variant, "impl": args.impl,
+           "xla_flags": os.environ.get("XLA_FLAGS", "")}
+    print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
 
 if __name__ == "__main__":
     main()

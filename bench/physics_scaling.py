@@ -99,5 +99,6 @@ def measure(env, batch, n_steps, args):
            "xla_flags": os.environ.get("XLA_FLAGS", "")}
     print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
 
+
 if __name__ == "__main__":
     main()

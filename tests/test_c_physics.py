@@ -50,22 +50,17 @@ def test_printer_deeper_press_takes_several(csim):
     at least a quarter of them (12 of 28 measured; README, "a deeper press")."""
     from flipbot_jax.actions import ActionGrid
 
-    grid = ActionGrid()
-    x_mm, theta_deg = np.meshgrid(grid.axes()[0], grid.axes()[2], indexing="ij")
+    depths = (3.0, -2.0, -14.0)
+    grids = [ActionGrid(z_mm=(z, z), z_steps=1) for z in depths]
+    acts = np.concatenate([g.physical(g.all_values(closed_only=True)) for g in grids])
     p = scene.nominal_scene("book", papers.PRINTER, 0.0)
-    models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
-    moved = {}
-    for z_mm in (3.0, -2.0, -14.0):
-        acts = np.stack([x_mm.ravel() * 1e-3, np.full(x_mm.size, z_mm * 1e-3),
-                         np.deg2rad(theta_deg.ravel()), np.ones(x_mm.size)], axis=1)
-        n = len(acts)
-        out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0),
-                           acts)
-        assert not out.diverged.any()
-        moved[z_mm] = out.sheets_moved
-    assert (moved[3.0] == 0).all(), moved[3.0]
-    assert (moved[-2.0] <= 1).all(), moved[-2.0]
-    assert (moved[-14.0] >= 2).sum() >= 7, moved[-14.0]
+    out, _ = csim.every_action(p, acts, np.random.default_rng(0))
+    assert not out.diverged.any()
+    shallow, band, deep = np.split(out.sheets_moved, len(depths))
+    assert len(deep) == 28
+    assert (shallow == 0).all(), shallow
+    assert (band <= 1).all(), band
+    assert (deep >= 2).sum() >= 7, deep
 
 
 def coarse_outcomes(sim, p):

@@ -62,11 +62,17 @@ def parse_args(argv=None):
                     help="with --table: comma-separated pages, each scene at each (a screen "
                          "of every action over whole books' states)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
+    ap.add_argument("--contact-check", action="store_true",
+                    help="C MuJoCo: also step each action one step at a time and count, per "
+                         "outcome, the attempts in which two sheets' capsules crossed "
+                         "(`crossed_by_outcome`; CSimulator.crossed_sheet_contacts)")
     ap.add_argument("--plot", default=None,
                     help="with --table: PNG of none / one / several against press depth, one "
                          "panel per paper x tilt")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if args.contact_check and args.physics == "mjx":
+        ap.error("--contact-check steps C MuJoCo: use --physics c or both")
     if args.plot and not args.table:
         ap.error("--plot needs --table")
     if args.z_mm is not None:
@@ -149,16 +155,27 @@ def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
                 diverged=int(np.asarray(out.diverged).sum()), device=str(jax.devices()[0]))
 
 
-def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations):
+def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations, contact_check=False):
     from flipbot_jax.cmujoco import CSimulator
 
     c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls_iterations)
     t0 = time.time()
     out, obs = c.every_action(scene, actions_si, np.random.default_rng(0))
-    return dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),
-                final_drag_m=np.asarray(out.final_drag_m),
-                ft=obs["ft"][0].tolist(), wall_s=time.time() - t0,
-                diverged=int(np.asarray(out.diverged).sum()))
+    r = dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),
+             final_drag_m=np.asarray(out.final_drag_m),
+             ft=obs["ft"][0].tolist(), wall_s=time.time() - t0,
+             diverged=int(np.asarray(out.diverged).sum()))
+    if contact_check:
+        models, states, _, ends, _ = c.swipe([scene], np.random.default_rng(0))
+        r["crossed"] = np.array([c.crossed_sheet_contacts(models[0], states[0], ends[0], a) > 0
+                                 for a in actions_si])
+    return r
+
+
+def crossed_by_outcome(moved, crossed):
+    """{outcome: [attempts, of which with crossed sheet capsules]}."""
+    return {name: [int(cond.sum()), int((cond & crossed).sum())]
+            for name, cond in (("none", moved == 0), ("one", moved == 1), ("several", moved >= 2))}
 
 
 def summarise(values, moved):
@@ -216,12 +233,14 @@ def one_landscape(args, scenario, paper, tilt):
         runs["mjx"] = landscape_mjx(sim_cfg, scene, actions_si, args.repeats)
     if args.physics in ("c", "both"):
         runs["c"] = landscape_c(sim_cfg, scene, actions_si, args.c_iterations,
-                                args.c_ls_iterations)
+                                args.c_ls_iterations, args.contact_check)
     for name, r in runs.items():
         counts, best = summarise(values, r["moved"])
         entry = {"counts": counts, "counts_by_z": counts_by_z(values, r["moved"]),
                  "best_action": best, "wall_s": round(r["wall_s"], 2),
                  "diverged": r["diverged"], "ft_after_swipe": r["ft"]}
+        if "crossed" in r:
+            entry["crossed_by_outcome"] = crossed_by_outcome(r["moved"], r["crossed"])
         if "identical" in r:
             entry["identical_in_batch"] = r["identical"]
             entry["identical_fraction"] = r["identical_fraction"]   # of actions, over repeats
@@ -297,7 +316,9 @@ def main(argv=None):
                     ones.append(np.array(r["moved"]) == 1)
                     rows.append({k: r[k] for k in ("paper", "tilt", "page", "counts",
                                                    "counts_by_z", "best_action")}
-                                | ({"agreement": r["agreement"]} if "agreement" in r else {}))
+                                | ({"agreement": r["agreement"]} if "agreement" in r else {})
+                                | ({"crossed_by_outcome": r["c"]["crossed_by_outcome"]}
+                                   if "crossed_by_outcome" in r.get("c", {}) else {}))
                     print(f"{paper:8s} {tilt:4.0f} page {page:3d}  {r['counts']}  "
                           f"best {r['best_action']}", file=sys.stderr, flush=True)
         bests = {tuple(r["best_action"]) if r["best_action"] else None for r in rows}

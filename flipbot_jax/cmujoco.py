@@ -136,6 +136,29 @@ class CSimulator:
                            np.repeat(ends, n, 0), actions_si)
         return out, obs
 
+    def crossed_sheet_contacts(self, m: mujoco.MjModel, state: np.ndarray, end_pose: np.ndarray,
+                               action_si: np.ndarray) -> int:
+        """Steps of one attempt in which two sheets' link capsules had crossed.
+
+        The model is planar (x-z) and each link is a capsule along x. When the pad presses one
+        link through the one below until their axes cross, their nearest-points normal is the
+        cross product of the axes, along y: a contact that no longer holds the sheets apart,
+        with a penetration of both radii, whose friction locks the two links together.
+        Stepped one step at a time, for diagnosis (BENCHMARKS.md, "Pressing deeper").
+        """
+        ids = self.mapper.ids
+        pairs = np.concatenate([ids["top_pairs"], ids["sheet_pairs"]])
+        sheet_geoms = {(int(m.pair_geom1[i]), int(m.pair_geom2[i])) for i in pairs}
+        sheet_geoms |= {(b, a) for a, b in sheet_geoms}
+        d = self._data_at(m, state)
+        crossed = 0
+        for u in schedule.act_controls(end_pose, action_si, self.cfg.motion):
+            d.ctrl[:] = u
+            mujoco.mj_step(m, d)
+            crossed += any((int(c.geom1), int(c.geom2)) in sheet_geoms and abs(c.frame[1]) > 0.5
+                           for c in d.contact[:d.ncon])
+        return crossed
+
     def attempt(self, models: list, scenes: list[SceneParams], states: np.ndarray,
                 end_poses: np.ndarray, actions_si: np.ndarray) -> outcome.Outcome:
         """Run (n, 4) actions (SI units) from the post-swipe states; outcome per attempt."""

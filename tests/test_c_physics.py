@@ -44,23 +44,26 @@ def test_printer_band(csim):
     assert (moved[2:] == 1).all()
 
 
-def test_printer_deeper_press_takes_several(csim):
-    """Beyond the paper's +-6 mm the press drags the second sheet along: over the 28 (x, theta)
-    columns of the grid, z +3 mm moves nothing, -2 mm never takes two, and -14 mm takes two on
-    at least a quarter of them (12 of 28 measured; README, "a deeper press")."""
-    from flipbot_jax.actions import ActionGrid
-
-    depths = (3.0, -2.0, -14.0)
-    grids = [ActionGrid(z_mm=(z, z), z_steps=1) for z in depths]
-    acts = np.concatenate([g.physical(g.all_values(closed_only=True)) for g in grids])
+@pytest.mark.xfail(strict=True, reason="known limitation (README): the pad can press a sheet's "
+                   "link through the one below until the capsules' axes cross; their contact "
+                   "normal then lies along y and its friction locks the two sheets. Every "
+                   "several-sheet take measured comes with such a contact (BENCHMARKS.md)")
+def test_sheet_capsules_never_cross(csim):
+    """The physical requirement: no press, within the paper's range, makes two sheets' links
+    cross (printer, x 0, z -5 mm takes two sheets through crossed capsules)."""
     p = scene.nominal_scene("book", papers.PRINTER, 0.0)
-    out, _ = csim.every_action(p, acts, np.random.default_rng(0))
-    assert not out.diverged.any()
-    shallow, band, deep = np.split(out.sheets_moved, len(depths))
-    assert len(deep) == 28
-    assert (shallow == 0).all(), shallow
-    assert (band <= 1).all(), band
-    assert (deep >= 2).sum() >= 7, deep
+    models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
+    action = np.array([0.0, -5e-3, 0.0, 1.0])
+    assert csim.crossed_sheet_contacts(models[0], states[0], ends[0], action) == 0
+
+
+def test_crossed_capsules_are_detected(csim):
+    """The detector itself: a press in the band crosses nothing, the deep one does."""
+    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
+    models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
+    crossed = [csim.crossed_sheet_contacts(models[0], states[0], ends[0],
+                                           np.array([0.0, z * 1e-3, 0.0, 1.0])) for z in (-2, -14)]
+    assert crossed[0] == 0 and crossed[1] > 0, crossed
 
 
 def coarse_outcomes(sim, p):

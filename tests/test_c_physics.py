@@ -79,7 +79,8 @@ def coarse_outcomes(sim, p):
 
 
 def test_multi_sheet_failures_grow_with_tilt(csim):
-    """Over a coarse grid of closing actions, printer paper takes several sheets more often at 60."""
+    """Over a coarse grid of closing actions, printer paper takes several sheets more often at 60
+    (through crossed capsules, as every several-sheet take here: README, "Known limitation")."""
     several = {}
     for tilt in (0.0, 60.0):
         p = scene.nominal_scene("book", papers.PRINTER, tilt)

@@ -174,20 +174,23 @@ def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations, contact_c
 
 def crossed_by_outcome(moved, crossed):
     """{outcome: [attempts, of which with crossed sheet capsules]}."""
-    return {name: [int(cond.sum()), int((cond & crossed).sum())]
-            for name, cond in (("none", moved == 0), ("one", moved == 1), ("several", moved >= 2))}
+    return {name: [int(mask.sum()), int((mask & crossed).sum())]
+            for name, mask in outcome_masks(moved)}
+
+
+def outcome_masks(moved):
+    """(name, mask) for none / one / several (dropped counts as none)."""
+    return (("none", moved == 0), ("one", moved == 1), ("several", moved >= 2))
 
 
 def summarise(values, moved):
-    counts = {"none": int((moved == 0).sum()), "one": int((moved == 1).sum()),
-              "several": int((moved >= 2).sum())}
+    counts = {name: int(mask.sum()) for name, mask in outcome_masks(moved)}
     return counts, best_action(values, moved)
 
 
 def counts_by_z(values, moved):
     """{z in mm: [none, one, several]} over the grid's other coordinates."""
-    return {f"{z:g}": [int(((values[:, 1] == z) & cond).sum())
-                       for cond in (moved == 0, moved == 1, moved >= 2)]
+    return {f"{z:g}": [int(((values[:, 1] == z) & mask).sum()) for _, mask in outcome_masks(moved)]
             for z in sorted(set(values[:, 1].tolist()))}
 
 

@@ -52,9 +52,7 @@ def main(argv=None):
     p = jax.tree.map(jnp.asarray, scene.nominal_scene("book", papers.load_paper(args.paper),
                                                       scene.validate_tilt(args.tilt)))
     mm = sim.mj_model
-    pairs = np.concatenate([sim.mapper.ids["top_pairs"], sim.mapper.ids["sheet_pairs"]])
-    sheet_geoms = {(int(mm.pair_geom1[i]), int(mm.pair_geom2[i])) for i in pairs}
-    sheet_geoms |= {(b, a) for a, b in sheet_geoms}
+    sheet_geoms = sim.mapper.sheet_contact_geoms
     radius = float(sim.mapper.sheet_radius(jax.device_get(p)))
 
     @jax.jit
@@ -65,11 +63,10 @@ def main(argv=None):
 
         def body(d, c):
             d = mjx.step(m, d.replace(ctrl=c))
-            con = d._impl.contact
-            return d, (con.frame[:, 0, :], con.dist)
+            return d, (d.contact.frame[:, 0, :], d.contact.dist)
 
         d, (normals, dists) = jax.lax.scan(body, sw.data, ctrls)
-        return normals, dists, d._impl.contact.geom, sim.drag(d.xpos)
+        return normals, dists, d.contact.geom, sim.drag(d.xpos)
 
     for x_mm, z_mm in args.actions:
         action = jnp.asarray([x_mm * 1e-3, z_mm * 1e-3, 0.0, 1.0])

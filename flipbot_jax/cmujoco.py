@@ -146,10 +146,7 @@ class CSimulator:
         with a penetration of both radii, whose friction locks the two links together.
         Stepped one step at a time, for diagnosis (BENCHMARKS.md, "Pressing deeper").
         """
-        ids = self.mapper.ids
-        pairs = np.concatenate([ids["top_pairs"], ids["sheet_pairs"]])
-        sheet_geoms = {(int(m.pair_geom1[i]), int(m.pair_geom2[i])) for i in pairs}
-        sheet_geoms |= {(b, a) for a, b in sheet_geoms}
+        sheet_geoms = self.mapper.sheet_contact_geoms
         d = self._data_at(m, state)
         crossed = 0
         for u in schedule.act_controls(end_pose, action_si, self.cfg.motion):

@@ -120,6 +120,10 @@ class SceneMapper:
         self.base_pair_friction = np.array(m.pair_friction)
         self.base_jnt_range = np.array(m.jnt_range)
         self.dof_jnt = np.array(m.dof_jntid)
+        # (geom1, geom2) of every sheet-on-sheet contact pair, in both orders
+        sheet = np.concatenate([self.ids["top_pairs"], self.ids["sheet_pairs"]])
+        pairs = {(int(m.pair_geom1[i]), int(m.pair_geom2[i])) for i in sheet}
+        self.sheet_contact_geoms = frozenset(pairs | {(b, a) for a, b in pairs})
 
     # --- derived physical quantities -------------------------------------------------------
     def pad_friction(self, p: SceneParams):

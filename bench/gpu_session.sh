@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
-#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape compile
+#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape
+#                                            # landscape_coated landscape_plastic landscape_thin jax_scaling jax_scaling_thin compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # (MuJoCo Warp: needs warp-lang)
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
@@ -35,11 +36,17 @@ for job in "$@"; do case $job in
   scaling) run scaling 240 bench/physics_scaling.py --json --batches 4096,16384,32768 --repeats 1 ;;
   compile) run compile 200 bench/compile_time.py --json --batch 1024 --motion default ;;
   landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
+  landscape_coated) run landscape_coated 160 bench/action_landscape.py --paper coated --physics both --closed-only --repeats 2 --json ;;
+  landscape_plastic) run landscape_plastic 160 bench/action_landscape.py --paper plastic --physics both --closed-only --repeats 2 --json ;;
+  landscape_thin) run landscape_thin 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
+           --geometry '{"bed_radius_m": 0}' --json ;;   # the thin-capsule stack, side by side
   warp_scaling) run warp_scaling 300 bench/physics_scaling.py --json --batches 4096,16384 --repeats 2 --impl warp ;;
   warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
   warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
   warp_scaling_large) run warp_scaling_large 240 bench/physics_scaling.py --json --batches 32768,65536 --repeats 2 --impl warp ;;
   warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json ;;
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
+  jax_scaling_thin) run jax_scaling_thin 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
+           --physics-variant thin_capsules ;;   # the stack before the beds, side by side
   *) echo "unknown job $job" >> "$log" ;;
 esac; done

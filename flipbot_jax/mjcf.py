@@ -15,6 +15,9 @@ Structure (static, decided here):
 - a `wall` geom is the box wall (moved out of the way for the other scenarios).
 - the gripper wrist on slide x / slide z / pitch hinge with position actuators, a 6-axis F/T site,
   and the soft pneumatic finger pad (capsule across the sheet).
+- under each lower sheet's link a thick collision capsule (the "bed", `bed_radius_m`) whose top
+  is the sheet's upper surface: the sheet above touches the bed, never the thin capsule, so no
+  press pushes one sheet's link through the next.
 - only explicit contact pairs: adjacent sheets' neighbouring links, sheets on the block, sheet
   roots on the wall, the pad on the sheets' outer links and on the block.
 """
@@ -23,6 +26,8 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "mjx_models"
 
@@ -54,6 +59,11 @@ class StackGeometry:
     ls_iterations: int = 10
     neighbour_links: int = 1     # pairs between link i of a sheet and links i-n..i+n below it
     pad_links: int = 3           # outer links of each sheet the pad can touch
+    # radius (m) of the thick capsule ("bed") each lower sheet's links offer the sheet above,
+    # its top flush with the sheet's upper surface, so that no press can push one sheet's link
+    # through the next (0: the sheets lie on each other's thin capsules, which the pad presses
+    # through until their axes cross and their friction locks them; README, "Sheet contacts")
+    bed_radius_m: float = 0.002
 
     def __post_init__(self):
         for name in ("n_sheets", "n_links", "solver_iterations", "ls_iterations", "pad_links"):
@@ -67,6 +77,9 @@ class StackGeometry:
             v = getattr(self, name)
             if not v > 0:
                 raise ValueError(f"geometry field '{name}' must be positive, got {v!r}")
+        if not (np.isfinite(self.bed_radius_m) and 0.0 <= self.bed_radius_m <= 0.01):
+            raise ValueError(f"geometry field 'bed_radius_m' must be in [0, 0.01] m, "
+                             f"got {self.bed_radius_m!r}")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "
                              f"got {self.cone!r}")
@@ -95,6 +108,16 @@ def sheet_geom(k: int, i: int) -> str:
     return f"sheet{k}_geom{i}"
 
 
+def sheet_bed_geom(k: int, i: int) -> str:
+    """The thick collider that link i of sheet k offers the sheet above (bed_radius_m > 0)."""
+    return f"sheet{k}_bed{i}"
+
+
+def lower_sheet_geom(g: StackGeometry, k: int, i: int) -> str:
+    """The geom of link i of sheet k that the sheet above touches."""
+    return sheet_bed_geom(k, i) if g.bed_radius_m > 0 else sheet_geom(k, i)
+
+
 def _pairs(g: StackGeometry) -> list[tuple[str, str, str]]:
     """(geom1, geom2, class) of every explicit contact pair."""
     pairs = []
@@ -103,7 +126,7 @@ def _pairs(g: StackGeometry) -> list[tuple[str, str, str]]:
             lo, hi = max(0, i - g.neighbour_links), min(g.n_links - 1, i + g.neighbour_links)
             for j in range(lo, hi + 1):
                 cls = "top_interface" if k == 0 else "sheet_sheet"
-                pairs.append((sheet_geom(k, i), sheet_geom(k + 1, j), cls))
+                pairs.append((sheet_geom(k, i), lower_sheet_geom(g, k + 1, j), cls))
     for k in range(g.n_sheets):
         for i in range(g.n_links):
             pairs.append((sheet_geom(k, i), "block", "sheet_block"))
@@ -162,6 +185,12 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
             lines.append(
                 f'{indent}  <geom name="{sheet_geom(k, i)}" type="capsule" fromto="0 0 0 {ll} 0 0" '
                 f'size="{r}" group="{GROUP_COLLIDER}" rgba="{0.95 - 0.1 * k} .95 .9 1"/>')
+            if k > 0 and g.bed_radius_m > 0:
+                z = r - g.bed_radius_m  # the top of the bed is the sheet's upper surface
+                lines.append(
+                    f'{indent}  <geom name="{sheet_bed_geom(k, i)}" type="capsule" '
+                    f'fromto="0 0 {z} {ll} 0 {z}" size="{g.bed_radius_m}" '
+                    f'group="{GROUP_COLLIDER}" mass="0"/>')
             # the sheet as the camera sees it: full width, no contacts
             lines.append(
                 f'{indent}  <geom name="{sheet_geom(k, i)}_surface" type="box" '

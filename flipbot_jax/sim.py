@@ -58,7 +58,7 @@ class SimConfig:
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
 
 
-PHYSICS_VARIANTS = ("default", "ft_contact")
+PHYSICS_VARIANTS = ("default", "ft_contact", "thin_capsules")
 IMPLS = ("jax", "warp")
 
 
@@ -73,6 +73,9 @@ def physics_variant(name: str) -> SimConfig:
       and the F/T is the mean of 30 readings centred on the rub. Not the default: its printer
       band is much wider, one fixed action singulates on all nine book scenes, and MJX takes
       about 1.9x the default's time per attempt (RESULTS.md).
+    thin_capsules: the stack before the beds (README, "Sheet contacts"): each sheet lies on the
+      thin capsules of the one below, which the pad can press through until their axes cross;
+      kept to compare against.
     """
     if name == "default":
         return SimConfig()
@@ -85,6 +88,10 @@ def physics_variant(name: str) -> SimConfig:
             physics=dataclasses.replace(cfg.physics, pad_friction_follows_paper=True),
             motion=dataclasses.replace(cfg.motion, dwell_steps=150, ft_average_steps=30,
                                        ft_during_rub=True))
+    if name == "thin_capsules":
+        cfg = SimConfig()
+        return dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry,
+                                                                     bed_radius_m=0.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 

@@ -1,5 +1,7 @@
 """The singulation landscape comes from the physics (C MuJoCo, float64): cheap enough for CI."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -44,24 +46,25 @@ def test_printer_band(csim):
     assert (moved[2:] == 1).all()
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation (README): the pad can press a sheet's "
-                   "link through the one below until the capsules' axes cross; their contact "
-                   "normal then lies along y and its friction locks the two sheets. Every "
-                   "several-sheet take measured comes with such a contact (BENCHMARKS.md)")
-def test_sheet_capsules_never_cross(csim):
-    """The physical requirement: no press, within the paper's range, makes two sheets' links
-    cross (printer, x 0, z -5 mm takes two sheets through crossed capsules)."""
-    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
-    models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
-    action = np.array([0.0, -5e-3, 0.0, 1.0])
-    assert csim.crossed_sheet_contacts(models[0], states[0], ends[0], action) == 0
-
-
-def test_crossed_capsules_are_detected(csim):
-    """The detector itself: a press in the band crosses nothing, the deep one does."""
+def test_sheet_links_never_cross(csim):
+    """No press pushes one sheet's link through the next: the sheet above lies on the thick
+    bed of the one below (printer, x 0; -5 mm crossed the thin capsules before the beds)."""
     p = scene.nominal_scene("book", papers.PRINTER, 0.0)
     models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
     crossed = [csim.crossed_sheet_contacts(models[0], states[0], ends[0],
+                                           np.array([0.0, z * 1e-3, 0.0, 1.0])) for z in (-5, -14)]
+    assert crossed == [0, 0], crossed
+
+
+def test_crossed_capsules_are_detected():
+    """The detector itself, on the thin-capsule stack (bed_radius_m 0): a press in the band
+    crosses nothing, the deep one does."""
+    geometry = dataclasses.replace(SimConfig().geometry, bed_radius_m=0.0)
+    thin = cmujoco.CSimulator(dataclasses.replace(SimConfig(), geometry=geometry),
+                              solver_iterations=100, ls_iterations=50)
+    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
+    models, states, _, ends, _ = thin.swipe([p], np.random.default_rng(0))
+    crossed = [thin.crossed_sheet_contacts(models[0], states[0], ends[0],
                                            np.array([0.0, z * 1e-3, 0.0, 1.0])) for z in (-2, -14)]
     assert crossed[0] == 0 and crossed[1] > 0, crossed
 
@@ -78,9 +81,12 @@ def coarse_outcomes(sim, p):
     return np.clip(out.sheets_moved, 0, 2)
 
 
+@pytest.mark.xfail(strict=True, reason="known limitation (README): the model has no mechanism "
+                   "that takes a second sheet; with sheet links that cannot cross, printer paper "
+                   "takes several sheets on none of the coarse grid's actions at 0 or 60 deg")
 def test_multi_sheet_failures_grow_with_tilt(csim):
-    """Over a coarse grid of closing actions, printer paper takes several sheets more often at 60
-    (through crossed capsules, as every several-sheet take here: README, "Known limitation")."""
+    """Over a coarse grid of closing actions, printer paper takes several sheets more often at
+    60 deg than at 0 (the paper's failure mode)."""
     several = {}
     for tilt in (0.0, 60.0):
         p = scene.nominal_scene("book", papers.PRINTER, tilt)
@@ -181,9 +187,7 @@ def test_unstable_c_simulation_counts_as_diverged():
     assert cmujoco.CSimulator._was_reset(t).tolist() == [False, True]
 
 
-@pytest.mark.parametrize("paper", ["printer", pytest.param("coated", marks=pytest.mark.xfail(
-    strict=True, reason="coated paper's outcomes at 16 / 10 differ from 100 / 50 on 0.17 of the "
-    "grid: its multi-sheet takes sit on a knife edge (BENCHMARKS.md)"))])
+@pytest.mark.parametrize("paper", ["printer", "coated"])
 def test_the_default_solver_setting_is_converged(csim, default_csim, paper):
     """At the model's own Newton / line-search iterations, C MuJoCo gives the outcomes of
     100 / 50 on every coarse closing action."""

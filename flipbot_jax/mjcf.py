@@ -54,6 +54,7 @@ class StackGeometry:
     cone: str = "pyramidal"            # or "elliptic"
     impratio: float = 1.0              # frictional / normal impedance ratio
     interface_solreffriction: str = ""  # of the sheet and block contacts ("": their solref)
+    pad_solimp: str = ""               # of the pad's contacts ("": solimp)
     timestep_s: float = 0.001
     solver_iterations: int = 16  # Newton: converges on this model; 8 does not (BENCHMARKS.md)
     ls_iterations: int = 10
@@ -83,7 +84,7 @@ class StackGeometry:
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "
                              f"got {self.cone!r}")
-        for name, n in (("solimp", 5), ("interface_solreffriction", 2)):
+        for name, n in (("solimp", 5), ("interface_solreffriction", 2), ("pad_solimp", 5)):
             v = getattr(self, name)
             if name != "solimp" and v == "":
                 continue
@@ -221,9 +222,10 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
     for g1, g2, cls in _pairs(g):
         friction_ref = (f' solreffriction="{g.interface_solreffriction}"'
                         if g.interface_solreffriction and not cls.startswith("pad_") else '')
+        solimp = g.pad_solimp if g.pad_solimp and cls.startswith("pad_") else g.solimp
         lines.append(f'    <pair name="{cls}:{g1}:{g2}" geom1="{g1}" geom2="{g2}" condim="3" '
                      f'friction="0.5 0.5 0.005 0.0001 0.0001" '
-                     f'solref="{g.contact_timeconst_s} 1" solimp="{g.solimp}"{friction_ref}/>')
+                     f'solref="{g.contact_timeconst_s} 1" solimp="{solimp}"{friction_ref}/>')
     lines += [
         '  </contact>',
         '  <actuator>',

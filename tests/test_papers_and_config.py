@@ -253,6 +253,48 @@ def test_physics_variants():
         mjcf.StackGeometry(impratio=0.0)
 
 
+def test_sheets_lie_on_beds_flush_with_the_surface():
+    """The sheet above touches the bed of the one below, never its thin capsule; each bed's top
+    is its sheet's upper surface for every paper; thin_capsules gives the stack without beds;
+    bad bed and pad-contact fields are named."""
+    import mujoco
+
+    from flipbot_jax.sim import SimConfig, physics_variant
+
+    g = mjcf.StackGeometry()
+    m = mujoco.MjModel.from_xml_string(mjcf.build_xml(g))
+    mapper = scene.SceneMapper(m, g)
+    name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i)
+    for i in np.concatenate([mapper.ids["top_pairs"], mapper.ids["sheet_pairs"]]):
+        names = sorted([name(m.pair_geom1[i]), name(m.pair_geom2[i])])
+        assert "_bed" in names[1] and "_geom" in names[0], names
+    for paper in (papers.PRINTER, papers.COATED, papers.PLASTIC):
+        p = scene.nominal_scene("book", paper, 0.0)
+        f = mapper.model_fields(p)
+        r = mapper.sheet_radius(p)
+        for k in range(1, g.n_sheets):
+            bed = mapper.ids["bed_geoms"][k - 1, 2]
+            thin = mapper.ids["sheet_geoms"][k, 2]
+            top_of_bed = f["geom_pos"][bed, 2] + f["geom_size"][bed, 0]
+            assert top_of_bed == pytest.approx(f["geom_pos"][thin, 2] + f["geom_size"][thin, 0])
+            assert top_of_bed == pytest.approx(r)
+    thin = physics_variant("thin_capsules")
+    assert thin.geometry.bed_radius_m == 0.0 and thin.physics == SimConfig().physics
+    mt = mujoco.MjModel.from_xml_string(mjcf.build_xml(thin.geometry))
+    assert mt.ngeom == m.ngeom - (g.n_sheets - 1) * g.n_links
+    assert scene.SceneMapper(mt, thin.geometry).ids["bed_geoms"].size == 0
+    for bad in (-0.001, 0.02, float("nan")):
+        with pytest.raises(ValueError, match="bed_radius_m"):
+            mjcf.StackGeometry(bed_radius_m=bad)
+    with pytest.raises(ValueError, match="pad_solimp"):
+        mjcf.StackGeometry(pad_solimp="0.5 0.9")
+    soft = mjcf.StackGeometry(pad_solimp="0.5 0.9 0.002 0.5 2")
+    ms = mujoco.MjModel.from_xml_string(mjcf.build_xml(soft))
+    for i in range(ms.npair):
+        expected = 0.5 if ms.pair(i).name.startswith("pad_") else 0.95
+        assert ms.pair_solimp[i, 0] == pytest.approx(expected), ms.pair(i).name
+
+
 def test_swipe_schedule_dwell_and_ft_window():
     default = schedule.MotionConfig()
     assert default.ft_window() == (default.swipe_steps - 10, default.swipe_steps)

@@ -1,7 +1,5 @@
 """The singulation landscape comes from the physics (C MuJoCo, float64): cheap enough for CI."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -57,11 +55,10 @@ def test_sheet_links_never_cross(csim):
 
 
 def test_crossed_capsules_are_detected():
-    """The detector itself, on the thin-capsule stack (bed_radius_m 0): a press in the band
+    """The detector itself, on the thin-capsule stack (no beds): a press in the band
     crosses nothing, the deep one does."""
-    geometry = dataclasses.replace(SimConfig().geometry, bed_radius_m=0.0)
-    thin = cmujoco.CSimulator(dataclasses.replace(SimConfig(), geometry=geometry),
-                              solver_iterations=100, ls_iterations=50)
+    thin = cmujoco.CSimulator(physics_variant("thin_capsules"), solver_iterations=100,
+                              ls_iterations=50)
     p = scene.nominal_scene("book", papers.PRINTER, 0.0)
     models, states, _, ends, _ = thin.swipe([p], np.random.default_rng(0))
     crossed = [thin.crossed_sheet_contacts(models[0], states[0], ends[0],

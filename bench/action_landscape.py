@@ -7,6 +7,9 @@
         --c-iterations 16 --c-ls-iterations 10 --json           # every action over 27 states
     python bench/action_landscape.py --physics c --closed-only --z-mm=-16,-5 --json   # deeper
 
+With C MuJoCo the JSON also gives `second_sheet_drag_by_z_mm`, how far the sheet under the top
+one followed the finger at each press depth (mean over the other coordinates).
+
 The outcome of each action comes from the simulated physics (MJX and/or C MuJoCo); `counts`
 tallies none / one / several (dropped counts as none), `counts_by_z` the same for each press
 depth of the grid, `best_action` is the grid action that singulates with the largest margin (the
@@ -194,6 +197,15 @@ def counts_by_z(values, moved):
             for z in sorted(set(values[:, 1].tolist()))}
 
 
+def second_sheet_drag_by_z(values, final_drag_m):
+    """{z in mm: mean final drag of the second sheet (mm)} over the grid's other coordinates:
+    how far the sheet under the top one followed the finger, separated (> the drag threshold)
+    or not."""
+    drag = np.asarray(final_drag_m)[:, 1] * 1e3
+    return {f"{z:g}": round(float(drag[values[:, 1] == z].mean()), 2)
+            for z in sorted(set(values[:, 1].tolist()))}
+
+
 def best_action(values, moved):
     """Grid action inside the widest one-sheet band along z (ties: the smallest |x|, theta)."""
     best, best_key = None, None
@@ -242,6 +254,8 @@ def one_landscape(args, scenario, paper, tilt):
         entry = {"counts": counts, "counts_by_z": counts_by_z(values, r["moved"]),
                  "best_action": best, "wall_s": round(r["wall_s"], 2),
                  "diverged": r["diverged"], "ft_after_swipe": r["ft"]}
+        if "final_drag_m" in r:
+            entry["second_sheet_drag_by_z_mm"] = second_sheet_drag_by_z(values, r["final_drag_m"])
         if "crossed" in r:
             entry["crossed_by_outcome"] = crossed_by_outcome(r["moved"], r["crossed"])
         if "identical" in r:
@@ -320,8 +334,9 @@ def main(argv=None):
                     rows.append({k: r[k] for k in ("paper", "tilt", "page", "counts",
                                                    "counts_by_z", "best_action")}
                                 | ({"agreement": r["agreement"]} if "agreement" in r else {})
-                                | ({"crossed_by_outcome": r["c"]["crossed_by_outcome"]}
-                                   if "crossed_by_outcome" in r.get("c", {}) else {}))
+                                | {k: r["c"][k] for k in ("second_sheet_drag_by_z_mm",
+                                                          "crossed_by_outcome")
+                                   if k in r.get("c", {})})
                     print(f"{paper:8s} {tilt:4.0f} page {page:3d}  {r['counts']}  "
                           f"best {r['best_action']}", file=sys.stderr, flush=True)
         bests = {tuple(r["best_action"]) if r["best_action"] else None for r in rows}

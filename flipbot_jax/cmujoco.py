@@ -143,8 +143,9 @@ class CSimulator:
         The model is planar (x-z) and each link is a capsule along x. When the pad presses one
         link through the one below until their axes cross, their nearest-points normal is the
         cross product of the axes, along y: a contact that no longer holds the sheets apart,
-        with a penetration of both radii, whose friction locks the two links together.
-        Stepped one step at a time, for diagnosis (BENCHMARKS.md, "Pressing deeper").
+        with a penetration of both radii, whose friction locks the two links together. On the
+        thin-capsule stack (`bed_radius_m` 0) that happens; with beds it should not, and this
+        checks it. Stepped one step at a time, for diagnosis (README, "Sheet contacts").
         """
         sheet_geoms = self.mapper.sheet_contact_geoms
         d = self._data_at(m, state)

@@ -25,9 +25,8 @@ Structure (static, decided here):
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
-
-import numpy as np
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "mjx_models"
 
@@ -78,7 +77,7 @@ class StackGeometry:
             v = getattr(self, name)
             if not v > 0:
                 raise ValueError(f"geometry field '{name}' must be positive, got {v!r}")
-        if not (np.isfinite(self.bed_radius_m) and 0.0 <= self.bed_radius_m <= 0.01):
+        if not (math.isfinite(self.bed_radius_m) and 0.0 <= self.bed_radius_m <= 0.01):
             raise ValueError(f"geometry field 'bed_radius_m' must be in [0, 0.01] m, "
                              f"got {self.bed_radius_m!r}")
         if self.cone not in ("pyramidal", "elliptic"):

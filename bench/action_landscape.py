@@ -53,7 +53,7 @@ def parse_args(argv=None):
     ap.add_argument("--repeats", type=int, default=1,
                     help="copies of each action in the batch (checks identical outcomes)")
     ap.add_argument("--physics-variant", default="default",
-                    help="default, ft_contact or thin_capsules (flipbot_jax.sim.physics_variant); the JSON "
+                    help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (flipbot_jax.sim.physics_variant); the JSON "
                          "overrides below apply on top of it")
     ap.add_argument("--geometry", default="{}",
                     help="JSON overrides of StackGeometry fields, e.g. '{\"solimp\": \"0.9 0.95 0.001 0.5 2\"}'")

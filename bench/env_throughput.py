@@ -29,7 +29,7 @@ def main(argv=None):
     ap.add_argument("--ls-iterations", type=int, default=None)
     ap.add_argument("--c-batch", type=int, default=None, help="C MuJoCo attempts (default 8/core)")
     ap.add_argument("--skip-c", action="store_true")
-    ap.add_argument("--physics-variant", default="default", help="default, ft_contact or thin_capsules")
+    ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)

@@ -24,7 +24,7 @@ CHANNELS = ["fx (N)", "fy (N)", "fz (N)", "mx (N m)", "my (N m)", "mz (N m)"]
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--physics", choices=("c", "mjx"), default="c")
-    ap.add_argument("--physics-variant", default="default", help="default, ft_contact or thin_capsules")
+    ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
     ap.add_argument("--tilt", type=float, default=0.0)
     ap.add_argument("--pages", default="0,8,16,24,32,40,48,56")
     ap.add_argument("--out", default="ft_signature.png")

@@ -39,7 +39,7 @@ for job in "$@"; do case $job in
   landscape_coated) run landscape_coated 160 bench/action_landscape.py --paper coated --physics both --closed-only --repeats 2 --json ;;
   landscape_plastic) run landscape_plastic 160 bench/action_landscape.py --paper plastic --physics both --closed-only --repeats 2 --json ;;
   landscape_thin) run landscape_thin 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
-           --geometry '{"bed_radius_m": 0}' --json ;;   # the thin-capsule stack, side by side
+           --physics-variant thin_capsules --json ;;   # the thin-capsule stack, side by side
   warp_scaling) run warp_scaling 300 bench/physics_scaling.py --json --batches 4096,16384 --repeats 2 --impl warp ;;
   warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
   warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;

@@ -31,7 +31,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=2, help="timed rollouts after the warm one")
     ap.add_argument("--iterations", type=int, default=None, help="Newton iterations")
     ap.add_argument("--ls-iterations", type=int, default=None, help="line-search steps")
-    ap.add_argument("--physics-variant", default="default", help="default, ft_contact or thin_capsules")
+    ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)

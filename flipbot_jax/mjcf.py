@@ -96,6 +96,11 @@ class StackGeometry:
                                  f"spaces, got {v!r}")
 
     @property
+    def has_beds(self) -> bool:
+        """Whether the lower sheets carry beds (`bed_radius_m` > 0)."""
+        return self.bed_radius_m > 0
+
+    @property
     def link_length_m(self) -> float:
         return self.length_m / self.n_links
 
@@ -109,13 +114,13 @@ def sheet_geom(k: int, i: int) -> str:
 
 
 def sheet_bed_geom(k: int, i: int) -> str:
-    """The thick collider that link i of sheet k offers the sheet above (bed_radius_m > 0)."""
+    """The thick collider that link i of sheet k offers the sheet above (with beds)."""
     return f"sheet{k}_bed{i}"
 
 
 def lower_sheet_geom(g: StackGeometry, k: int, i: int) -> str:
     """The geom of link i of sheet k that the sheet above touches."""
-    return sheet_bed_geom(k, i) if g.bed_radius_m > 0 else sheet_geom(k, i)
+    return sheet_bed_geom(k, i) if g.has_beds else sheet_geom(k, i)
 
 
 def _pairs(g: StackGeometry) -> list[tuple[str, str, str]]:
@@ -185,7 +190,7 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
             lines.append(
                 f'{indent}  <geom name="{sheet_geom(k, i)}" type="capsule" fromto="0 0 0 {ll} 0 0" '
                 f'size="{r}" group="{GROUP_COLLIDER}" rgba="{0.95 - 0.1 * k} .95 .9 1"/>')
-            if k > 0 and g.bed_radius_m > 0:
+            if k > 0 and g.has_beds:
                 z = r - g.bed_radius_m  # the top of the bed is the sheet's upper surface
                 lines.append(
                     f'{indent}  <geom name="{sheet_bed_geom(k, i)}" type="capsule" '

@@ -85,7 +85,7 @@ def _ids(m: mujoco.MjModel, g: mjcf.StackGeometry) -> dict[str, np.ndarray]:
     return dict(
         sheet_geoms=np.array([[gid(mjcf.sheet_geom(k, i)) for i in range(N)] for k in range(K)]),
         bed_geoms=np.array([[gid(mjcf.sheet_bed_geom(k, i)) for i in range(N)]
-                            for k in range(1, K)] if g.bed_radius_m > 0 else [], dtype=int),
+                            for k in range(1, K)] if g.has_beds else [], dtype=int),
         surface_geoms=np.array([[gid(mjcf.sheet_geom(k, i) + "_surface") for i in range(N)]
                                 for k in range(K)]),
         sheet_bodies=np.array([[bid(mjcf.sheet_body(k, i)) for i in range(N)] for k in range(K)]),
@@ -190,7 +190,7 @@ class SceneMapper:
         geom_size = _set(geom_size, (sg, 0), r, xp)
         geom_size = _set(geom_size, (ids["surface_geoms"].reshape(-1), 2), r, xp)
         geom_pos = xp.asarray(self.base_geom_pos)
-        if g.bed_radius_m > 0:  # each bed's top stays flush with its sheet's upper surface
+        if g.has_beds:  # each bed's top stays flush with its sheet's upper surface
             geom_pos = _set(geom_pos, (ids["bed_geoms"].reshape(-1), 2), r - g.bed_radius_m, xp)
         h = self.stack_height(p, xp)
         geom_pos = _set(geom_pos, (ids["block"], 2), h - self.base_geom_size[ids["block"], 2], xp)

@@ -48,7 +48,7 @@ class TrainConfig:
     keep_checkpoints: int = 3
     eval_attempts: int = 64
     solver_iterations: int | None = None   # override the MJCF's Newton iterations (16)
-    physics_variant: str = "default"   # or "ft_contact", "thin_capsules" (sim.physics_variant)
+    physics_variant: str = "default"   # a name in sim.PHYSICS_VARIANTS (sim.physics_variant)
     max_minutes: float | None = None   # stop (and checkpoint) when the wall-clock budget is spent
     sac: SACConfig = SACConfig()
     scenes: SceneDistribution = SceneDistribution(

@@ -62,9 +62,10 @@ def main(argv=None) -> int:
     ap.add_argument("--ls-iterations", type=int, default=None,
                     help="line-search iterations of the physics (default: the model's, 10)")
     ap.add_argument("--physics-variant", default="default",
-                    help="the simulator's physics: default, ft_contact (a swipe whose F/T "
-                         "tells the papers apart) or thin_capsules (the stack before the "
-                         "beds); README")
+                    help="the simulator's physics: a name in flipbot_jax.sim.PHYSICS_VARIANTS "
+                         "(default; ft_contact, a swipe whose F/T tells the papers apart; "
+                         "thin_capsules, the stack before the beds; coulomb, near-Coulomb "
+                         "friction); README")
     ap.add_argument("--pad-offset-mm", type=float, default=None,
                     help="gripper calibration / surface-height error per attempt, x and z "
                          "(1 sigma, mm; default: training's, 0.3)")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
 #   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape
-#                                            # landscape_coated landscape_plastic landscape_thin jax_scaling jax_scaling_thin compile
+#                                            # landscape_coated landscape_plastic landscape_thin landscape_coulomb
+#                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # (MuJoCo Warp: needs warp-lang)
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
@@ -40,6 +41,8 @@ for job in "$@"; do case $job in
   landscape_plastic) run landscape_plastic 160 bench/action_landscape.py --paper plastic --physics both --closed-only --repeats 2 --json ;;
   landscape_thin) run landscape_thin 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
            --physics-variant thin_capsules --json ;;   # the thin-capsule stack, side by side
+  landscape_coulomb) run landscape_coulomb 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
+           --physics-variant coulomb --json ;;   # near-Coulomb friction (README), side by side
   warp_scaling) run warp_scaling 300 bench/physics_scaling.py --json --batches 4096,16384 --repeats 2 --impl warp ;;
   warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
   warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
@@ -48,5 +51,7 @@ for job in "$@"; do case $job in
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
   jax_scaling_thin) run jax_scaling_thin 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
            --physics-variant thin_capsules ;;   # the stack before the beds, side by side
+  jax_scaling_coulomb) run jax_scaling_coulomb 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
+           --physics-variant coulomb ;;
   *) echo "unknown job $job" >> "$log" ;;
 esac; done

@@ -11,7 +11,8 @@ Mapping from physical properties to simulation parameters (see README):
 - hinge stiffness      = E * width * t^3 / 12 / link length   (EI per link, elastica discretised)
 - inter-sheet friction = kinetic friction between the top sheet and the next (that interface
                          slips during singulation), static friction below it (those must hold);
-                         MuJoCo has one coefficient per contact
+                         MuJoCo has one coefficient per contact (`top_interface_friction_ratio`
+                         gives the top interface a multiple of the static one instead)
 - sheet collision half-thickness = thickness_scale * t / 2 (geometric thickness is scaled up so
   that the pad's depth resolution is millimetres, as the soft finger's footprint is; mass and
   stiffness use the real thickness)
@@ -71,6 +72,19 @@ class PhysicsConfig:
     park_y_m: float = 0.3              # lower sheets of the single scene are parked aside, on the table
     hinge_damping_ratio: float = 0.02  # hinge damping in seconds (d = ratio * k)
     spine_play_m: float = 1e-5         # the book's root slides are limited to +-this
+    # friction of the top interface (top sheet on the next): None (default) gives the paper's
+    # kinetic friction, which presumes that this interface is the one that slips; a number r
+    # gives r x the static friction every interface below gets, so that r = 1 leaves it to the
+    # physics which interface slips (sim.physics_variant("coulomb"); README, "Known
+    # limitation: within the paper's range ...")
+    top_interface_friction_ratio: float | None = None
+
+    def __post_init__(self):
+        r = self.top_interface_friction_ratio
+        if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float))
+                              or not 0.0 < r <= 10.0):
+            raise ValueError(f"physics field 'top_interface_friction_ratio' must be None or a "
+                             f"number in (0, 10], got {r!r}")
 
 
 def _ids(m: mujoco.MjModel, g: mjcf.StackGeometry) -> dict[str, np.ndarray]:
@@ -217,8 +231,10 @@ class SceneMapper:
         # makes the top sheet slip over the next, gets the kinetic one; the interfaces below,
         # which must hold for a clean singulation, get the static one.
         mu = p.static_friction
+        top_mu = (p.kinetic_friction if ph.top_interface_friction_ratio is None
+                  else ph.top_interface_friction_ratio * mu)
         fr = xp.asarray(self.base_pair_friction)
-        for idx, value in ((ids["top_pairs"], p.kinetic_friction),
+        for idx, value in ((ids["top_pairs"], top_mu),
                            (ids["sheet_pairs"], mu), (ids["block_pairs"], mu),
                            (ids["pad_pairs"], self.pad_friction(p)),
                            (ids["padblock_pairs"], mu)):

@@ -58,7 +58,7 @@ class SimConfig:
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
 
 
-PHYSICS_VARIANTS = ("default", "ft_contact", "thin_capsules")
+PHYSICS_VARIANTS = ("default", "ft_contact", "thin_capsules", "coulomb")
 IMPLS = ("jax", "warp")
 
 
@@ -76,6 +76,13 @@ def physics_variant(name: str) -> SimConfig:
     thin_capsules: the stack before the beds (README, "Sheet contacts"): each sheet lies on the
       thin capsules of the one below, which the pad can press through until their axes cross;
       kept to compare against.
+    coulomb: friction close to Coulomb's (impratio 10: MuJoCo's friction regulariser 10x
+      stiffer than the normal one, so that interfaces creep far less below the friction limit),
+      and every sheet interface at the paper's static friction, the top one included, so that
+      the physics rather than the mapping decides which interface slips. It takes a second
+      sheet at deep presses, more often at steeper tilt, in C MuJoCo; MJX float32 misses most
+      of those takes and C needs 24 / 12 solver iterations (README, "Known limitation: within
+      the paper's range ...").
     """
     if name == "default":
         return SimConfig()
@@ -92,6 +99,11 @@ def physics_variant(name: str) -> SimConfig:
         cfg = SimConfig()
         return dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry,
                                                                      bed_radius_m=0.0))
+    if name == "coulomb":
+        cfg = SimConfig()
+        return dataclasses.replace(
+            cfg, geometry=dataclasses.replace(cfg.geometry, impratio=10.0),
+            physics=dataclasses.replace(cfg.physics, top_interface_friction_ratio=1.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 

@@ -91,6 +91,24 @@ def test_multi_sheet_failures_grow_with_tilt(csim):
     assert several[60.0] > several[0.0], several
 
 
+def test_coulomb_variant_takes_several_deep_and_more_at_60_deg():
+    """The opt-in near-Coulomb friction (sim.physics_variant('coulomb')) takes a second sheet,
+    only below the surface, and on more of printer paper's coarse closing actions at 60 deg than
+    at 0 (measured: 2 and 4 of 78, C MuJoCo 100 / 50)."""
+    from flipbot_jax.actions import ActionGrid
+
+    grid = ActionGrid(x_steps=3, theta_steps=2)
+    z_mm = grid.physical(grid.all_values(closed_only=True))[:, 1] * 1e3
+    variant = cmujoco.CSimulator(physics_variant("coulomb"), solver_iterations=100,
+                                 ls_iterations=50)
+    several = {}
+    for tilt in (0.0, 60.0):
+        deep = coarse_outcomes(variant, scene.nominal_scene("book", papers.PRINTER, tilt)) >= 2
+        assert deep.any() and (z_mm[deep] < 0).all(), (tilt, z_mm[deep])
+        several[tilt] = int(deep.sum())
+    assert several[60.0] > several[0.0], several
+
+
 def test_open_gripper_takes_nothing(csim):
     p = scene.nominal_scene("book", papers.PRINTER, 0.0)
     models, states, obs, ends, _ = csim.swipe([p], np.random.default_rng(0))

@@ -188,6 +188,15 @@ def test_scene_mapping_follows_the_physics():
     assert f["jnt_stiffness"][m.dof_jntid[dof]] == pytest.approx(ei / ll)
     assert f["pair_friction"][mapper.ids["top_pairs"][0], 0] == pytest.approx(0.259)
     assert f["pair_friction"][mapper.ids["sheet_pairs"][0], 0] == pytest.approx(0.334)
+    # the top interface can instead get a multiple of the static friction (the coulomb variant)
+    for ratio, top in ((1.0, 0.334), (1.1, 1.1 * 0.334)):
+        ph = scene.PhysicsConfig(top_interface_friction_ratio=ratio)
+        fr = scene.SceneMapper(m, g, ph).model_fields(p)["pair_friction"]
+        assert fr[mapper.ids["top_pairs"], 0] == pytest.approx(top)
+        assert fr[mapper.ids["sheet_pairs"], 0] == pytest.approx(0.334)
+    for bad in (0.0, -1.0, True, "1", 11.0):
+        with pytest.raises(ValueError, match="top_interface_friction_ratio"):
+            scene.PhysicsConfig(top_interface_friction_ratio=bad)
     # every pair gets its own class's friction, whatever order MuJoCo compiled the pairs in
     expected = {"top_interface": 0.259, "sheet_sheet": 0.334, "sheet_block": 0.334,
                 "pad_sheet": scene.PhysicsConfig().pad_friction, "pad_block": 0.334}
@@ -251,6 +260,13 @@ def test_physics_variants():
         mjcf.StackGeometry(interface_solreffriction="0.02")
     with pytest.raises(ValueError, match="impratio"):
         mjcf.StackGeometry(impratio=0.0)
+    # coulomb: the default with a 10x stiffer friction regulariser and the static top interface
+    c = physics_variant("coulomb")
+    assert dataclasses.replace(c.geometry, impratio=1.0) == mjcf.StackGeometry()
+    assert mujoco.MjModel.from_xml_string(mjcf.build_xml(c.geometry)).opt.impratio == 10.0
+    assert dataclasses.replace(c.physics, top_interface_friction_ratio=None) == \
+        scene.PhysicsConfig()
+    assert c.physics.top_interface_friction_ratio == 1.0 and c.motion == SimConfig().motion
 
 
 def test_sheets_lie_on_beds_flush_with_the_surface():

@@ -75,8 +75,8 @@ class PhysicsConfig:
     # friction of the top interface (top sheet on the next): None (default) gives the paper's
     # kinetic friction, which presumes that this interface is the one that slips; a number r
     # gives r x the static friction every interface below gets, so that r = 1 leaves it to the
-    # physics which interface slips (sim.physics_variant("coulomb"); README, "Known
-    # limitation: within the paper's range ...")
+    # physics which interface slips (sim.physics_variant("coulomb"); README, "Near-Coulomb
+    # friction takes a second sheet")
     top_interface_friction_ratio: float | None = None
 
     def __post_init__(self):
@@ -228,7 +228,8 @@ class SceneMapper:
                            ph.hinge_damping_ratio * k_hinge, xp)
 
         # MuJoCo has one friction coefficient per contact: the top interface, where the finger
-        # makes the top sheet slip over the next, gets the kinetic one; the interfaces below,
+        # makes the top sheet slip over the next, gets the kinetic one (or, with
+        # top_interface_friction_ratio, a multiple of the static one); the interfaces below,
         # which must hold for a clean singulation, get the static one.
         mu = p.static_friction
         top_mu = (p.kinetic_friction if ph.top_interface_friction_ratio is None

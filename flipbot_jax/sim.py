@@ -80,9 +80,9 @@ def physics_variant(name: str) -> SimConfig:
       stiffer than the normal one, so that interfaces creep far less below the friction limit),
       and every sheet interface at the paper's static friction, the top one included, so that
       the physics rather than the mapping decides which interface slips. It takes a second
-      sheet at deep presses, more often at steeper tilt, in C MuJoCo; MJX float32 misses most
-      of those takes and C needs 24 / 12 solver iterations (README, "Known limitation: within
-      the paper's range ...").
+      sheet at deep presses, more often at steeper tilt, in C MuJoCo; MJX float32 (CPU) misses
+      those takes, C needs 24 / 12 solver iterations to converge, and both run at about 0.65x
+      the default's speed (README, "Near-Coulomb friction takes a second sheet").
     """
     if name == "default":
         return SimConfig()

@@ -62,6 +62,15 @@ PHYSICS_VARIANTS = ("default", "ft_contact", "thin_capsules", "coulomb")
 IMPLS = ("jax", "warp")
 
 
+def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:
+    """The default simulator with some fields of its geometry, physics and motion replaced."""
+    cfg = SimConfig()
+    return dataclasses.replace(
+        cfg, geometry=dataclasses.replace(cfg.geometry, **(geometry or {})),
+        physics=dataclasses.replace(cfg.physics, **(physics or {})),
+        motion=dataclasses.replace(cfg.motion, **(motion or {})))
+
+
 def physics_variant(name: str) -> SimConfig:
     """The simulator of a named physics variant.
 
@@ -87,23 +96,15 @@ def physics_variant(name: str) -> SimConfig:
     if name == "default":
         return SimConfig()
     if name == "ft_contact":
-        cfg = SimConfig()
-        return dataclasses.replace(
-            cfg,
-            geometry=dataclasses.replace(cfg.geometry, cone="elliptic",
-                                         interface_solreffriction="0.02 1"),
-            physics=dataclasses.replace(cfg.physics, pad_friction_follows_paper=True),
-            motion=dataclasses.replace(cfg.motion, dwell_steps=150, ft_average_steps=30,
-                                       ft_during_rub=True))
+        return _default_with(
+            geometry=dict(cone="elliptic", interface_solreffriction="0.02 1"),
+            physics=dict(pad_friction_follows_paper=True),
+            motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
     if name == "thin_capsules":
-        cfg = SimConfig()
-        return dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry,
-                                                                     bed_radius_m=0.0))
+        return _default_with(geometry=dict(bed_radius_m=0.0))
     if name == "coulomb":
-        cfg = SimConfig()
-        return dataclasses.replace(
-            cfg, geometry=dataclasses.replace(cfg.geometry, impratio=10.0),
-            physics=dataclasses.replace(cfg.physics, top_interface_friction_ratio=1.0))
+        return _default_with(geometry=dict(impratio=10.0),
+                             physics=dict(top_interface_friction_ratio=1.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 

@@ -66,12 +66,17 @@ def test_crossed_capsules_are_detected():
     assert crossed[0] == 0 and crossed[1] > 0, crossed
 
 
-def coarse_outcomes(sim, p):
-    """(n,) sheets taken (0, 1, 2 = several) by every closing action of the coarse grid."""
+def coarse_closing_actions():
+    """(78, 4) the closing actions of the coarse grid (x 3, z 13, theta 2), in SI units."""
     from flipbot_jax.actions import ActionGrid
 
     grid = ActionGrid(x_steps=3, theta_steps=2)
-    acts = grid.physical(grid.all_values(closed_only=True))
+    return grid.physical(grid.all_values(closed_only=True))
+
+
+def coarse_outcomes(sim, p):
+    """(n,) sheets taken (0, 1, 2 = several) by every closing action of the coarse grid."""
+    acts = coarse_closing_actions()
     models, states, _, ends, _ = sim.swipe([p], np.random.default_rng(0))
     n = len(acts)
     out = sim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
@@ -95,10 +100,7 @@ def test_coulomb_variant_takes_several_deep_and_more_at_60_deg():
     """The opt-in near-Coulomb friction (sim.physics_variant('coulomb')) takes a second sheet,
     only below the surface, and on more of printer paper's coarse closing actions at 60 deg than
     at 0 (measured: 2 and 4 of 78, C MuJoCo 100 / 50)."""
-    from flipbot_jax.actions import ActionGrid
-
-    grid = ActionGrid(x_steps=3, theta_steps=2)
-    z_mm = grid.physical(grid.all_values(closed_only=True))[:, 1] * 1e3
+    z_mm = coarse_closing_actions()[:, 1] * 1e3
     variant = cmujoco.CSimulator(physics_variant("coulomb"), solver_iterations=100,
                                  ls_iterations=50)
     several = {}
@@ -183,10 +185,7 @@ def test_all_scenarios_run_and_depth_sees_the_stack(csim):
 
 
 def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
-    from flipbot_jax.actions import ActionGrid
-
-    grid = ActionGrid(x_steps=3, theta_steps=2)
-    acts = grid.physical(grid.all_values(closed_only=True))
+    acts = coarse_closing_actions()
     p = scene.nominal_scene("single", papers.PRINTER, 0.0)
     models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
     n = len(acts)

@@ -63,9 +63,10 @@ def main(argv=None) -> int:
                     help="line-search iterations of the physics (default: the model's, 10)")
     ap.add_argument("--physics-variant", default="default",
                     help="the simulator's physics: a name in flipbot_jax.sim.PHYSICS_VARIANTS "
-                         "(default; ft_contact, a swipe whose F/T tells the papers apart; "
-                         "thin_capsules, the stack before the beds; coulomb, near-Coulomb "
-                         "friction); README")
+                         "(default; capsule_contacts, the sheets touching the beds with their "
+                         "capsules, the model before the contact points; ft_contact, a swipe "
+                         "whose F/T tells the papers apart; thin_capsules, the stack before the "
+                         "beds; coulomb, near-Coulomb friction); README")
     ap.add_argument("--pad-offset-mm", type=float, default=None,
                     help="gripper calibration / surface-height error per attempt, x and z "
                          "(1 sigma, mm; default: training's, 0.3)")

@@ -2,7 +2,8 @@
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
 #   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape
 #                                            # landscape_coated landscape_plastic landscape_thin landscape_coulomb
-#                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb compile
+#                                            # landscape_60 landscape_capsules throughput_capsules
+#                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # (MuJoCo Warp: needs warp-lang)
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
@@ -33,6 +34,8 @@ for job in "$@"; do case $job in
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set gradient_steps=64 --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
   throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
+  throughput_capsules) run throughput_capsules 220 bench/env_throughput.py --json --batch 4096 --iters 2 \
+           --physics-variant capsule_contacts ;;
   throughput_16k) run throughput_16k 200 bench/env_throughput.py --json --batch 16384 --iters 1 ;;
   scaling) run scaling 240 bench/physics_scaling.py --json --batches 4096,16384,32768 --repeats 1 ;;
   compile) run compile 200 bench/compile_time.py --json --batch 1024 --motion default ;;
@@ -43,6 +46,10 @@ for job in "$@"; do case $job in
            --physics-variant thin_capsules --json ;;   # the thin-capsule stack, side by side
   landscape_coulomb) run landscape_coulomb 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
            --physics-variant coulomb --json ;;   # near-Coulomb friction (README), side by side
+  landscape_60) run landscape_60 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
+           --tilt 60 --json ;;
+  landscape_capsules) run landscape_capsules 160 bench/action_landscape.py --physics both --closed-only \
+           --repeats 2 --physics-variant capsule_contacts --json ;;   # the model before the contact points
   warp_scaling) run warp_scaling 300 bench/physics_scaling.py --json --batches 4096,16384 --repeats 2 --impl warp ;;
   warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
   warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
@@ -53,5 +60,7 @@ for job in "$@"; do case $job in
            --physics-variant thin_capsules ;;   # the stack before the beds, side by side
   jax_scaling_coulomb) run jax_scaling_coulomb 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
            --physics-variant coulomb ;;
+  jax_scaling_capsules) run jax_scaling_capsules 200 bench/physics_scaling.py --json --batches 4096 \
+           --repeats 1 --physics-variant capsule_contacts ;;
   *) echo "unknown job $job" >> "$log" ;;
 esac; done

@@ -18,7 +18,10 @@ Structure (static, decided here):
 - under each lower sheet's link a thick collision capsule (the "bed", `bed_radius_m`) whose top
   is the sheet's upper surface: the sheet above touches the bed, never the thin capsule, so no
   press pushes one sheet's link through the next.
-- only explicit contact pairs: adjacent sheets' neighbouring links, sheets on the block, sheet
+- on each upper sheet a small sphere at every joint (root and free edge included), touching
+  the beds that meet under it ("points", the default; "capsule": the link capsules touch the
+  beds), so that C MuJoCo and MJX make the same contacts.
+- only explicit contact pairs: adjacent sheets' points and beds, sheets on the block, sheet
   roots on the wall, the pad on the sheets' outer links and on the block.
 """
 
@@ -57,13 +60,20 @@ class StackGeometry:
     timestep_s: float = 0.001
     solver_iterations: int = 16  # Newton: converges on this model; 8 does not (BENCHMARKS.md)
     ls_iterations: int = 10
-    neighbour_links: int = 1     # pairs between link i of a sheet and links i-n..i+n below it
+    neighbour_links: int = 1     # capsule contacts: link i of a sheet meets links i-n..i+n below
     pad_links: int = 3           # outer links of each sheet the pad can touch
     # radius (m) of the thick capsule ("bed") each lower sheet's links offer the sheet above,
     # its top flush with the sheet's upper surface, so that no press can push one sheet's link
     # through the next (0: the sheets lie on each other's thin capsules, which the pad presses
     # through until their axes cross and their friction locks them; README, "Sheet contacts")
     bed_radius_m: float = 0.002
+    # how a sheet touches the bed of the one below: "points" (a sphere of the sheet's radius at
+    # each joint of the sheet, its root and its free edge, each paired with the two beds that
+    # meet under it: one contact per sphere and bed in C MuJoCo and MJX alike, and no jump in
+    # the contact set with the links' angle) or "capsule" (its thin link capsules, the model
+    # until 2026-12-19: C MuJoCo gives capsules within 1e-4 rad of parallel two contacts or
+    # more, MJX one; README, "Contact points")
+    interface_contacts: str = "points"
 
     def __post_init__(self):
         for name in ("n_sheets", "n_links", "solver_iterations", "ls_iterations", "pad_links"):
@@ -80,6 +90,12 @@ class StackGeometry:
         if not (math.isfinite(self.bed_radius_m) and 0.0 <= self.bed_radius_m <= 0.01):
             raise ValueError(f"geometry field 'bed_radius_m' must be in [0, 0.01] m, "
                              f"got {self.bed_radius_m!r}")
+        if self.interface_contacts not in ("capsule", "points"):
+            raise ValueError(f"geometry field 'interface_contacts' must be 'capsule' or "
+                             f"'points', got {self.interface_contacts!r}")
+        if self.interface_contacts == "points" and not self.has_beds:
+            raise ValueError("geometry field 'interface_contacts' 'points' needs beds "
+                             "('bed_radius_m' > 0)")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "
                              f"got {self.cone!r}")
@@ -118,6 +134,30 @@ def sheet_bed_geom(k: int, i: int) -> str:
     return f"sheet{k}_bed{i}"
 
 
+def sheet_point_geom(k: int, j: int) -> str:
+    """Contact sphere at joint j (0: the root ... n_links: the free edge) of sheet k
+    (interface_contacts "points")."""
+    return f"sheet{k}_point{j}"
+
+
+def point_link(g: StackGeometry, j: int) -> int:
+    """The link that carries the contact sphere at joint j (at its start; the last one also
+    carries the free edge's, at its end)."""
+    return min(j, g.n_links - 1)
+
+
+def point_beds(g: StackGeometry, j: int) -> range:
+    """The links of the sheet below whose beds the sphere at joint j meets: the two that join
+    under it at rest (one at the root and at the free edge), so it stays supported while the
+    sheets slide up to a link against each other."""
+    return range(max(0, j - 1), min(g.n_links - 1, j) + 1)
+
+
+# the contact spheres' radius in the MJCF: scene.py sets the sheet's radius per environment;
+# the compiler's bounding radius (used to cull pairs) keeps this generous placeholder
+POINT_RBOUND_M = 0.005
+
+
 def lower_sheet_geom(g: StackGeometry, k: int, i: int) -> str:
     """The geom of link i of sheet k that the sheet above touches."""
     return sheet_bed_geom(k, i) if g.has_beds else sheet_geom(k, i)
@@ -127,10 +167,15 @@ def _pairs(g: StackGeometry) -> list[tuple[str, str, str]]:
     """(geom1, geom2, class) of every explicit contact pair."""
     pairs = []
     for k in range(g.n_sheets - 1):  # sheet k lies on sheet k+1 (0 is the top sheet)
+        cls = "top_interface" if k == 0 else "sheet_sheet"
+        if g.interface_contacts == "points":
+            for j in range(g.n_links + 1):
+                for b in point_beds(g, j):
+                    pairs.append((sheet_point_geom(k, j), lower_sheet_geom(g, k + 1, b), cls))
+            continue
         for i in range(g.n_links):
             lo, hi = max(0, i - g.neighbour_links), min(g.n_links - 1, i + g.neighbour_links)
             for j in range(lo, hi + 1):
-                cls = "top_interface" if k == 0 else "sheet_sheet"
                 pairs.append((sheet_geom(k, i), lower_sheet_geom(g, k + 1, j), cls))
     for k in range(g.n_sheets):
         for i in range(g.n_links):
@@ -190,6 +235,14 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
             lines.append(
                 f'{indent}  <geom name="{sheet_geom(k, i)}" type="capsule" fromto="0 0 0 {ll} 0 0" '
                 f'size="{r}" group="{GROUP_COLLIDER}" rgba="{0.95 - 0.1 * k} .95 .9 1"/>')
+            if k < g.n_sheets - 1 and g.interface_contacts == "points":
+                for j in range(g.n_links + 1):
+                    if point_link(g, j) == i:
+                        x = ll if j == g.n_links else 0.0
+                        lines.append(
+                            f'{indent}  <geom name="{sheet_point_geom(k, j)}" type="sphere" '
+                            f'pos="{x} 0 0" size="{POINT_RBOUND_M}" '
+                            f'group="{GROUP_COLLIDER}" mass="0"/>')
             if k > 0 and g.has_beds:
                 z = r - g.bed_radius_m  # the top of the bed is the sheet's upper surface
                 lines.append(

@@ -100,6 +100,9 @@ def _ids(m: mujoco.MjModel, g: mjcf.StackGeometry) -> dict[str, np.ndarray]:
         sheet_geoms=np.array([[gid(mjcf.sheet_geom(k, i)) for i in range(N)] for k in range(K)]),
         bed_geoms=np.array([[gid(mjcf.sheet_bed_geom(k, i)) for i in range(N)]
                             for k in range(1, K)] if g.has_beds else [], dtype=int),
+        point_geoms=np.array([[gid(mjcf.sheet_point_geom(k, j)) for j in range(N + 1)]
+                              for k in range(K - 1)]
+                             if g.interface_contacts == "points" else [], dtype=int),
         surface_geoms=np.array([[gid(mjcf.sheet_geom(k, i) + "_surface") for i in range(N)]
                                 for k in range(K)]),
         sheet_bodies=np.array([[bid(mjcf.sheet_body(k, i)) for i in range(N)] for k in range(K)]),
@@ -203,6 +206,8 @@ class SceneMapper:
         geom_size = xp.asarray(self.base_geom_size)
         geom_size = _set(geom_size, (sg, 0), r, xp)
         geom_size = _set(geom_size, (ids["surface_geoms"].reshape(-1), 2), r, xp)
+        if ids["point_geoms"].size:  # the contact points carry the sheet's radius
+            geom_size = _set(geom_size, (ids["point_geoms"].reshape(-1), 0), r, xp)
         geom_pos = xp.asarray(self.base_geom_pos)
         if g.has_beds:  # each bed's top stays flush with its sheet's upper surface
             geom_pos = _set(geom_pos, (ids["bed_geoms"].reshape(-1), 2), r - g.bed_radius_m, xp)

@@ -58,7 +58,7 @@ class SimConfig:
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
 
 
-PHYSICS_VARIANTS = ("default", "ft_contact", "thin_capsules", "coulomb")
+PHYSICS_VARIANTS = ("default", "capsule_contacts", "ft_contact", "thin_capsules", "coulomb")
 IMPLS = ("jax", "warp")
 
 
@@ -75,6 +75,10 @@ def physics_variant(name: str) -> SimConfig:
     """The simulator of a named physics variant.
 
     default: the model as documented in the README.
+    capsule_contacts: the default model before 2026-12-19: each sheet touches the beds below
+      with its thin link capsules, to which C MuJoCo gives two or more contacts when they lie
+      within 1e-4 rad of parallel and MJX one (README, "Contact points"). The variants below
+      were measured on it and keep it.
     ft_contact: a swipe whose F/T tells the papers apart (README, "Known limitation"): elliptic
       friction cones; soft friction (solreffriction 0.02 s, 10x the normal time constant) at
       the sheet and block contacts, so that the second sheet stays put; the finger's friction
@@ -95,15 +99,18 @@ def physics_variant(name: str) -> SimConfig:
     """
     if name == "default":
         return SimConfig()
+    if name == "capsule_contacts":
+        return _default_with(geometry=dict(interface_contacts="capsule"))
     if name == "ft_contact":
         return _default_with(
-            geometry=dict(cone="elliptic", interface_solreffriction="0.02 1"),
+            geometry=dict(cone="elliptic", interface_solreffriction="0.02 1",
+                          interface_contacts="capsule"),
             physics=dict(pad_friction_follows_paper=True),
             motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
     if name == "thin_capsules":
-        return _default_with(geometry=dict(bed_radius_m=0.0))
+        return _default_with(geometry=dict(bed_radius_m=0.0, interface_contacts="capsule"))
     if name == "coulomb":
-        return _default_with(geometry=dict(impratio=10.0),
+        return _default_with(geometry=dict(impratio=10.0, interface_contacts="capsule"),
                              physics=dict(top_interface_friction_ratio=1.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 

@@ -229,9 +229,14 @@ def test_physics_variants():
     assert physics_variant("default") == SimConfig()
     with pytest.raises(ValueError, match="unknown physics variant 'nope'"):
         physics_variant("nope")
+    # capsule_contacts: the default with the sheets touching the beds through their capsules;
+    # the variants measured on it keep it
+    capsules = physics_variant("capsule_contacts")
+    assert capsules.geometry == mjcf.StackGeometry(interface_contacts="capsule")
+    assert (capsules.physics, capsules.motion) == (SimConfig().physics, SimConfig().motion)
     v = physics_variant("ft_contact")
     assert dataclasses.replace(v.geometry, cone="pyramidal",
-                               interface_solreffriction="") == mjcf.StackGeometry()
+                               interface_solreffriction="") == capsules.geometry
     m = mujoco.MjModel.from_xml_string(mjcf.build_xml(v.geometry))
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     for i in range(m.npair):
@@ -260,9 +265,10 @@ def test_physics_variants():
         mjcf.StackGeometry(interface_solreffriction="0.02")
     with pytest.raises(ValueError, match="impratio"):
         mjcf.StackGeometry(impratio=0.0)
-    # coulomb: the default with a 10x stiffer friction regulariser and the static top interface
+    # coulomb: capsule_contacts with a 10x stiffer friction regulariser and the static top
+    # interface
     c = physics_variant("coulomb")
-    assert dataclasses.replace(c.geometry, impratio=1.0) == mjcf.StackGeometry()
+    assert dataclasses.replace(c.geometry, impratio=1.0) == capsules.geometry
     assert mujoco.MjModel.from_xml_string(mjcf.build_xml(c.geometry)).opt.impratio == 10.0
     assert dataclasses.replace(c.physics, top_interface_friction_ratio=None) == \
         scene.PhysicsConfig()
@@ -277,7 +283,7 @@ def test_sheets_lie_on_beds_flush_with_the_surface():
 
     from flipbot_jax.sim import SimConfig, physics_variant
 
-    g = mjcf.StackGeometry()
+    g = physics_variant("capsule_contacts").geometry
     m = mujoco.MjModel.from_xml_string(mjcf.build_xml(g))
     mapper = scene.SceneMapper(m, g)
     name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i)
@@ -309,6 +315,65 @@ def test_sheets_lie_on_beds_flush_with_the_surface():
     for i in range(ms.npair):
         expected = 0.5 if ms.pair(i).name.startswith("pad_") else 0.95
         assert ms.pair_solimp[i, 0] == pytest.approx(expected), ms.pair(i).name
+
+
+def test_contact_points_meet_the_beds_alike_in_c_and_mjx():
+    """interface_contacts "points": each upper sheet meets the beds below through a sphere at
+    each joint (root and free edge included), carrying the sheet's radius for every paper; on
+    the stack as built each sphere touches the beds that join under it, once per bed, in C
+    MuJoCo and MJX alike; bad values are named."""
+    import jax
+    import mujoco
+    from mujoco import mjx
+
+    g = mjcf.StackGeometry(interface_contacts="points")
+    m = mujoco.MjModel.from_xml_string(mjcf.build_xml(g))
+    mapper = scene.SceneMapper(m, g)
+    name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i)
+    interface = np.concatenate([mapper.ids["top_pairs"], mapper.ids["sheet_pairs"]])
+    expected = set()
+    for i in interface:
+        point, bed = sorted([name(m.pair_geom1[i]), name(m.pair_geom2[i])],
+                            key=lambda n: "_bed" in n)
+        assert "_point" in point and "_bed" in bed, (point, bed)
+        expected.add((point, bed))
+    assert len(expected) == (g.n_sheets - 1) * 2 * g.n_links
+    assert mapper.ids["point_geoms"].shape == (g.n_sheets - 1, g.n_links + 1)
+    for paper in (papers.PRINTER, papers.PLASTIC):
+        f = mapper.model_fields(scene.nominal_scene("book", paper, 0.0))
+        np.testing.assert_allclose(f["geom_size"][mapper.ids["point_geoms"], 0],
+                                   mapper.sheet_radius(scene.nominal_scene("book", paper, 0.0)))
+    # the stack as built: flat, each sheet just touching the beds below (a 10 um margin counts
+    # the touching pairs)
+    f = mapper.model_fields(scene.nominal_scene("book", papers.PRINTER, 0.0))
+    f.pop("gravity")
+    for field, value in f.items():
+        getattr(m, field)[:] = value
+    m.pair_margin[:] = 1e-5
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    points = set(mapper.ids["point_geoms"].reshape(-1).tolist())
+
+    def touching(geom_pairs):
+        out = []
+        for a, b in geom_pairs:
+            if points & {a, b}:
+                out.append(tuple(sorted([name(a), name(b)], key=lambda n: "_bed" in n)))
+        return sorted(out)
+
+    c_contacts = touching((int(c.geom[0]), int(c.geom[1])) for c in d.contact[:d.ncon])
+    assert c_contacts == sorted(expected)
+    mx = mjx.put_model(m)
+    dx = jax.jit(lambda dd: mjx.collision(mx, mjx.kinematics(mx, dd)))(mjx.put_data(m, d))
+    contact = dx._impl.contact
+    on = np.asarray(contact.dist) < 1e-5
+    mjx_contacts = touching((int(a), int(b)) for (a, b), o in zip(np.asarray(contact.geom), on)
+                            if o)
+    assert mjx_contacts == c_contacts
+    with pytest.raises(ValueError, match="interface_contacts"):
+        mjcf.StackGeometry(interface_contacts="spheres")
+    with pytest.raises(ValueError, match="interface_contacts"):
+        mjcf.StackGeometry(interface_contacts="points", bed_radius_m=0.0)
 
 
 def test_swipe_schedule_dwell_and_ft_window():

@@ -1,4 +1,4 @@
-"""Does the F/T input cause a trained policy's losses off its training paper?
+"""A trained policy's losses off its training paper: does it mis-read its sensors, or is it the action?
 
     python bench/ft_attribution.py --checkpoint runs/cpu --paper coated --tilts 0,30,60 --json
 
@@ -11,8 +11,9 @@ from the printer run's, its F/T its own (`printer_depth`); and with both drawn f
 observation (`printer_obs`: the policy sees printer paper, the physics is `--paper`'s). If
 `printer_ft` gives back the printer success rate and the control does not, the paper's F/T is
 what the policy mis-reads; `printer_depth` asks the same of the depth crop.
-One JSON row per tilt and variant: {tilt, paper, variant, sr, sr_low, sr_high, attempts,
-mean_action (x mm, z mm, theta deg, close)}, and a row of the mean F/T each paper gave.
+One JSON row per tilt and variant: eval.py's row (scenario, paper, tilt, method, sr, sr_low,
+sr_high, pph, attempts) with `variant`, `mean_action` (x mm, z mm, theta deg, close) and
+`mean_ft` (the mean of the six F/T channels the paper gave; `as_is` rows only).
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ class Recorder:
         self.actions.append(np.asarray(self.policy(depth, ft), dtype=np.float64))
         return self.actions[-1]
 
-    def pool(self):
+    def pool(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every depth crop and F/T row read, in order."""
         return np.concatenate(self.depth), np.concatenate(self.ft)
 
 
@@ -81,41 +83,35 @@ def main(argv=None) -> int:
     csim = CSimulator(SimConfig())
     rows, t0 = [], time.time()
 
-    def run(name, pol, tilt, p):
+    def run(name, pol, tilt, p) -> Recorder:
+        """One protocol; its row, and what the policy read there."""
         rec = Recorder(pol)
         res = run_protocol(csim, rec, "flipbot", args.scenario, p, tilt, args.seed,
                            batch=args.batch)
-        lo, hi = res.wilson()
-        rows.append(dict(tilt=tilt, paper=p.name, variant=name, sr=res.sr, sr_low=lo,
-                         sr_high=hi, attempts=res.attempts,
-                         mean_action=np.concatenate(rec.actions).mean(0).round(3).tolist()))
+        rows.append(res.row() | dict(
+            variant=name, mean_action=np.concatenate(rec.actions).mean(0).round(3).tolist(),
+            mean_ft=rec.pool()[1].mean(0).round(4).tolist() if name == "as_is" else None))
         print(f"ft_attribution: tilt {tilt:g} {p.name} {name}: {100 * res.sr:.1f}% "
               f"({res.attempts} attempts, {time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
+        return rec
 
     for tilt in tilts:
-        printer, own = Recorder(policy), Recorder(policy)
-        run("as_is", printer, tilt, PRINTER)
-        run("as_is", own, tilt, paper)
+        printer = run("as_is", policy, tilt, PRINTER).pool()
+        own = run("as_is", policy, tilt, paper).pool()
         rng = np.random.default_rng(args.seed)
         for name, pool, depth, ft in (("printer_ft", printer, False, True),
                                       ("own_ft_shuffled", own, False, True),
                                       ("printer_depth", printer, True, False),
                                       ("printer_obs", printer, True, True)):
-            run(name, substituted(policy, pool.pool(), rng, depth, ft), tilt, paper)
-        rows.append(dict(tilt=tilt, paper="means",
-                         printer_ft_mean=printer.pool()[1].mean(0).round(4).tolist(),
-                         paper_ft_mean=own.pool()[1].mean(0).round(4).tolist()))
+            run(name, substituted(policy, pool, rng, depth, ft), tilt, paper)
     if args.json:
         print(json.dumps(rows))
     else:
         for r in rows:
-            if "sr" in r:
-                print(f"{r['tilt']:4g} {r['paper']:8s} {r['variant']:16s} {100 * r['sr']:5.1f}% "
-                      f"[{100 * r['sr_low']:.0f}, {100 * r['sr_high']:.0f}] ({r['attempts']}) "
-                      f"mean action {r['mean_action']}")
-            else:
-                print(f"{r['tilt']:4g} F/T mean printer {r['printer_ft_mean']}, "
-                      f"{paper.name} {r['paper_ft_mean']}")
+            print(f"{r['tilt']:4g} {r['paper']:8s} {r['variant']:16s} {100 * r['sr']:5.1f}% "
+                  f"[{100 * r['sr_low']:.0f}, {100 * r['sr_high']:.0f}] ({r['attempts']}) "
+                  f"mean action {r['mean_action']}" +
+                  ("" if r["mean_ft"] is None else f", mean F/T {r['mean_ft']}"))
     return 0
 
 

@@ -93,6 +93,60 @@ def bar_chart(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def read_csv(path: Path) -> list[dict]:
+    """The rows of a table.csv written by write_csv, numbers as numbers."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    missing = [k for k in ROW_FIELDS if rows and k not in rows[0]]
+    if missing:
+        raise ValueError(f"{path}: not an experiment table, no column {missing[0]!r}")
+    for r in rows:
+        for k in ("tilt", "sr", "sr_low", "sr_high", "pph"):
+            r[k] = float(r[k])
+        r["attempts"] = int(r["attempts"])
+    return rows
+
+
+PAPER_ORDER = ("flipbot", "flipbot_no_prop", "flexflip")   # the paper's ranking, best first
+
+
+def ranking_summary(tables: list[list[dict]]) -> dict:
+    """How a set of tables (one per training seed, say) ranks the three methods: on each
+    table and on the per-scene mean over them, the scenes where Flipbot >= w/o prop >=
+    Flex&Flip, each pair's count, the mean SR (%) per scenario and method, and Flipbot's
+    largest book gap from printer paper to an unseen paper (points)."""
+    def sr_by_scene(rows):
+        return {(r["scenario"], r["paper"], r["tilt"], r["method"]): 100 * r["sr"] for r in rows}
+
+    by_table = [sr_by_scene(t) for t in tables]
+    keys = set.intersection(*(set(t) for t in by_table))
+    mean = {k: sum(t[k] for t in by_table) / len(by_table) for k in keys}
+    scenes = sorted({k[:3] for k in keys if all(k[:3] + (m,) in keys for m in PAPER_ORDER)})
+    if not scenes:
+        raise ValueError(f"no scene has all of the methods {PAPER_ORDER} in every table")
+
+    def summary(sr):
+        at = lambda s, m: sr[s + (m,)]
+        pairs = {f"{a}>={b}": sum(at(s, a) >= at(s, b) for s in scenes)
+                 for i, a in enumerate(PAPER_ORDER) for b in PAPER_ORDER[i + 1:]}
+        gaps = [(at(("book", "printer", t), "flipbot") - at(("book", p, t), "flipbot"), p, t)
+                for (sc, p, t) in scenes if sc == "book" and p != "printer"
+                and ("book", "printer", t) in scenes]
+        means = {sc: {m: sum(at(s, m) for s in scenes if s[0] == sc)
+                      / sum(s[0] == sc for s in scenes) for m in PAPER_ORDER}
+                 for sc in sorted({s[0] for s in scenes})}
+        gap = max(gaps, default=None)
+        return dict(order_holds=sum(at(s, "flipbot") >= at(s, "flipbot_no_prop") >= at(s, "flexflip")
+                                    for s in scenes),
+                    pairs=pairs, scenario_means=means,
+                    largest_book_zero_shot_gap=None if gap is None else
+                    dict(points=gap[0], paper=gap[1], tilt=gap[2]),
+                    order_fails=[list(s) for s in scenes if not
+                                 at(s, "flipbot") >= at(s, "flipbot_no_prop") >= at(s, "flexflip")])
+
+    return dict(scenes=len(scenes), per_table=[summary(t) for t in by_table], mean=summary(mean))
+
+
 def write_all(rows: list[dict], out: Path) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -344,3 +344,32 @@ def test_fixed_action_search_draws_protocol_states_and_parses_its_flags():
     for bad in ("-6,-4,1", "-6,-4,one,1"):
         with pytest.raises(SystemExit, match="--exclude"):
             search.action_list(bad, "--exclude")
+
+
+def test_ranking_summary_counts_the_paper_order_per_table_and_on_the_mean(tmp_path):
+    """Two tables of two book tilts: the order holds where Flipbot >= w/o prop >= Flex&Flip;
+    bench/table_summary.py lends a table without Flex&Flip the other table's rows."""
+    from flipbot_jax.table import read_csv, ranking_summary, write_csv
+
+    def rows(srs):   # {(paper, tilt, method): sr}
+        return [dict(scenario="book", paper=p, tilt=t, method=m, physics="c", sr=v, sr_low=0.0,
+                     sr_high=1.0, pph=300.0 * v, attempts=100) for (p, t, m), v in srs.items()]
+
+    a = {("printer", 0.0, "flipbot"): 1.0, ("printer", 0.0, "flipbot_no_prop"): 0.9,
+         ("printer", 0.0, "flexflip"): 0.8, ("coated", 0.0, "flipbot"): 0.7,
+         ("coated", 0.0, "flipbot_no_prop"): 0.9, ("coated", 0.0, "flexflip"): 0.5}
+    b = dict(a) | {("coated", 0.0, "flipbot"): 0.9}
+    write_csv(rows(a), tmp_path / "a.csv")
+    write_csv(rows({k: v for k, v in b.items() if k[2] != "flexflip"}), tmp_path / "b.csv")
+    tables = _bench("table_summary").fill_untrained([read_csv(tmp_path / n) for n in ("a.csv", "b.csv")])
+    got = ranking_summary(tables)
+    assert got["scenes"] == 2
+    assert [t["order_holds"] for t in got["per_table"]] == [1, 2]
+    assert got["per_table"][0]["order_fails"] == [["book", "coated", 0.0]]
+    assert got["mean"]["order_holds"] == 1 and got["mean"]["pairs"]["flipbot>=flipbot_no_prop"] == 1
+    gap = got["per_table"][0]["largest_book_zero_shot_gap"]
+    assert gap["paper"] == "coated" and abs(gap["points"] - 30.0) < 1e-9
+    assert abs(got["mean"]["scenario_means"]["book"]["flipbot"] - 90.0) < 1e-9
+    (tmp_path / "bad.csv").write_text("scenario,paper\nbook,printer\n")
+    with pytest.raises(ValueError, match="tilt"):
+        read_csv(tmp_path / "bad.csv")

@@ -12,7 +12,7 @@ Structure (static, decided here):
   limits (a traced model field) pin each sheet at the spine for the book; the box and the single
   sheet get wide limits, so the root is free.
 - a static `block` (box geom) stands for the rest of the stack; its height follows the page count.
-- a `wall` geom is the box wall (moved out of the way for the other scenarios).
+- a `wall` geom is the box wall, and the lone sheet's stop (moved out of the way for the book).
 - the gripper wrist on slide x / slide z / pitch hinge with position actuators, a 6-axis F/T site,
   and the soft pneumatic finger pad (capsule across the sheet).
 - under each lower sheet's link a thick collision capsule (the "bed", `bed_radius_m`) whose top

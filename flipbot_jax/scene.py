@@ -213,7 +213,9 @@ class SceneMapper:
             geom_pos = _set(geom_pos, (ids["bed_geoms"].reshape(-1), 2), r - g.bed_radius_m, xp)
         h = self.stack_height(p, xp)
         geom_pos = _set(geom_pos, (ids["block"], 2), h - self.base_geom_size[ids["block"], 2], xp)
-        wall_x = xp.where(p.scenario == 1, -ph.box_wall_gap_m - self.base_geom_size[ids["wall"], 0],
+        # the box's sheets, and the lone sheet, rest against the wall when tilted (the book's
+        # are pinned at the spine); without it the lone sheet slides off a tilted table
+        wall_x = xp.where(p.scenario != 0, -ph.box_wall_gap_m - self.base_geom_size[ids["wall"], 0],
                           -1.0)
         geom_pos = _set(geom_pos, (ids["wall"], 0), wall_x, xp)
 

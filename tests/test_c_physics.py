@@ -226,6 +226,20 @@ def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
     assert (out.sheets_moved == 0).sum() > 0   # too shallow still moves nothing
 
 
+@pytest.mark.parametrize("tilt", [30.0, 60.0])
+def test_lone_sheet_on_a_tilted_table_is_taken_only_by_the_finger(csim, tilt):
+    """A press above the sheet moves nothing on a tilted table: the sheet does not slide
+    downhill on its own (it lies against a stop) and so is not counted as taken; a press in
+    the band still takes it."""
+    p = scene.nominal_scene("single", papers.PRINTER, tilt)
+    models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
+    acts = np.array([[0.0, 6e-3, 0.0, 1.0], [0.0, -3e-3, 0.0, 1.0]])
+    out = csim.attempt(models * 2, [p] * 2, np.repeat(states, 2, 0), np.repeat(ends, 2, 0), acts)
+    assert not div.any() and not out.diverged.any()
+    assert abs(float(csim.drag(models[0], states[0])[0])) < 3e-3   # settled where it was laid
+    assert out.sheets_moved.tolist() == [0, 1], out.final_drag_m[:, 0]
+
+
 def test_unstable_c_simulation_counts_as_diverged():
     """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""
     t = np.array([[[0.1], [0.2], [0.3]], [[0.1], [0.0], [0.001]]])

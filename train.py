@@ -64,6 +64,15 @@ def main(argv=None) -> int:
         jax.distributed.initialize(coordinator_address=args.coordinator,
                                    num_processes=args.num_processes,
                                    process_id=args.process_id)
+        try:
+            return run_job(args)
+        finally:   # all processes leave together while the runtime is whole, not at exit
+            sys.stdout.flush()
+            jax.distributed.shutdown()
+    return run_job(args)
+
+
+def run_job(args) -> int:
     if args.sweep is not None:
         return run_sweep(args)
 

@@ -213,10 +213,10 @@ class SceneMapper:
             geom_pos = _set(geom_pos, (ids["bed_geoms"].reshape(-1), 2), r - g.bed_radius_m, xp)
         h = self.stack_height(p, xp)
         geom_pos = _set(geom_pos, (ids["block"], 2), h - self.base_geom_size[ids["block"], 2], xp)
-        # the box's sheets, and the lone sheet, rest against the wall when tilted (the book's
-        # are pinned at the spine); without it the lone sheet slides off a tilted table
-        wall_x = xp.where(p.scenario != 0, -ph.box_wall_gap_m - self.base_geom_size[ids["wall"], 0],
-                          -1.0)
+        # only the book pins its sheets at the spine; the box's and the lone sheet rest against
+        # the wall when tilted (without it the lone sheet slides off a tilted table)
+        pinned = p.scenario == SCENARIOS.index("book")
+        wall_x = xp.where(pinned, -1.0, -ph.box_wall_gap_m - self.base_geom_size[ids["wall"], 0])
         geom_pos = _set(geom_pos, (ids["wall"], 0), wall_x, xp)
 
         body_pos = xp.asarray(self.base_body_pos)
@@ -253,7 +253,7 @@ class SceneMapper:
         jnt_stiffness = _set(jnt_stiffness, ids["finger_joint"], ph.pad_stiffness, xp)
 
         # the book pins each sheet's root at the spine through its slide limits
-        half = xp.where(p.scenario == 0, ph.spine_play_m, 1.0)
+        half = xp.where(pinned, ph.spine_play_m, 1.0)
         jnt_range = _set(xp.asarray(self.base_jnt_range), ids["root_slides"].reshape(-1),
                          xp.stack([-half, half]), xp)
 

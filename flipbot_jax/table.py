@@ -127,6 +127,8 @@ def ranking_summary(tables: list[list[dict]]) -> dict:
 
     def summary(sr):
         at = lambda s, m: sr[s + (m,)]
+        holds = {s: at(s, PAPER_ORDER[0]) >= at(s, PAPER_ORDER[1]) >= at(s, PAPER_ORDER[2])
+                 for s in scenes}
         pairs = {f"{a}>={b}": sum(at(s, a) >= at(s, b) for s in scenes)
                  for i, a in enumerate(PAPER_ORDER) for b in PAPER_ORDER[i + 1:]}
         gaps = [(at(("book", "printer", t), "flipbot") - at(("book", p, t), "flipbot"), p, t)
@@ -136,13 +138,10 @@ def ranking_summary(tables: list[list[dict]]) -> dict:
                       / sum(s[0] == sc for s in scenes) for m in PAPER_ORDER}
                  for sc in sorted({s[0] for s in scenes})}
         gap = max(gaps, default=None)
-        return dict(order_holds=sum(at(s, "flipbot") >= at(s, "flipbot_no_prop") >= at(s, "flexflip")
-                                    for s in scenes),
-                    pairs=pairs, scenario_means=means,
+        return dict(order_holds=sum(holds.values()), pairs=pairs, scenario_means=means,
                     largest_book_zero_shot_gap=None if gap is None else
                     dict(points=gap[0], paper=gap[1], tilt=gap[2]),
-                    order_fails=[list(s) for s in scenes if not
-                                 at(s, "flipbot") >= at(s, "flipbot_no_prop") >= at(s, "flexflip")])
+                    order_fails=[list(s) for s in scenes if not holds[s]])
 
     return dict(scenes=len(scenes), per_table=[summary(t) for t in by_table], mean=summary(mean))
 

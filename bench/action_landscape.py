@@ -271,6 +271,10 @@ def one_landscape(args, scenario, paper, tilt):
         result["agreement"] = float((runs["mjx"]["moved"].clip(0, 2)
                                      == runs["c"]["moved"].clip(0, 2)).mean())
         result["agreement_exact_count"] = float((runs["mjx"]["moved"] == runs["c"]["moved"]).mean())
+        differ = np.nonzero(runs["mjx"]["moved"].clip(0, 2) != runs["c"]["moved"].clip(0, 2))[0]
+        result["disagreements"] = [{"action": values[i].tolist(),   # grid values (mm, deg, close)
+                                    "mjx": int(runs["mjx"]["moved"][i]),
+                                    "c": int(runs["c"]["moved"][i])} for i in differ]
     result["moved"] = main["moved"].tolist()
     result["action_values"] = values.tolist()
     return result

@@ -2,6 +2,7 @@
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
 #   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table sweep throughput throughput_16k scaling landscape
 #                                            # landscape_coated landscape_plastic landscape_thin landscape_coulomb
+#                                            # landscape_single landscape_single_coated
 #                                            # landscape_60 landscape_capsules throughput_capsules
 #                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
@@ -46,6 +47,10 @@ for job in "$@"; do case $job in
            --physics-variant thin_capsules --json ;;   # the thin-capsule stack, side by side
   landscape_coulomb) run landscape_coulomb 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
            --physics-variant coulomb --json ;;   # near-Coulomb friction (README), side by side
+  landscape_single) run landscape_single 200 bench/action_landscape.py --physics both --closed-only --repeats 2 \
+           --scenario single --tilt 30 --json ;;   # the lone sheet against its stop, on its table
+  landscape_single_coated) run landscape_single_coated 200 bench/action_landscape.py --physics both \
+           --closed-only --repeats 2 --scenario single --paper coated --json ;;
   landscape_60) run landscape_60 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
            --tilt 60 --json ;;
   landscape_capsules) run landscape_capsules 160 bench/action_landscape.py --physics both --closed-only \

@@ -1,9 +1,10 @@
 """The singulation landscape comes from the physics (C MuJoCo, float64): cheap enough for CI."""
 
+import mujoco
 import numpy as np
 import pytest
 
-from flipbot_jax import cmujoco, papers, scene
+from flipbot_jax import cmujoco, papers, scene, schedule
 from flipbot_jax.sim import SimConfig, physics_variant
 
 
@@ -230,15 +231,36 @@ def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
 def test_lone_sheet_on_a_tilted_table_is_taken_only_by_the_finger(csim, tilt):
     """A press above the sheet moves nothing on a tilted table: the sheet does not slide
     downhill on its own (it lies against a stop) and so is not counted as taken; a press in
-    the band still takes it."""
+    the band, 2 mm inside the free edge, still takes it (centred on the edge, half the finger
+    rests on the table beyond and the take depends on theta)."""
     p = scene.nominal_scene("single", papers.PRINTER, tilt)
     models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
-    acts = np.array([[0.0, 6e-3, 0.0, 1.0], [0.0, -3e-3, 0.0, 1.0]])
+    acts = np.array([[0.0, 6e-3, 0.0, 1.0], [-2e-3, -3e-3, 0.0, 1.0]])
     out = csim.attempt(models * 2, [p] * 2, np.repeat(states, 2, 0), np.repeat(ends, 2, 0), acts)
     assert not div.any() and not out.diverged.any()
     assert abs(float(csim.drag(models[0], states[0])[0])) < 3e-3   # settled where it was laid
     assert out.sheets_moved.tolist() == [0, 1], out.final_drag_m[:, 0]
 
+
+def test_a_deep_press_does_not_bend_the_lone_sheet_over_the_table_edge(csim):
+    """The lone sheet lies on a table that reaches past its free edge: the finger pressing
+    6 mm below the surface at the edge presses it onto the table. (When the table ended at
+    the sheet's edge, this press bent a coated sheet's outer link 15 mm down over that edge.)"""
+    p = scene.nominal_scene("single", papers.COATED, 0.0)
+    models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
+    m = models[0]
+    link, block = m.geom("sheet0_geom5").id, m.geom("block").id
+    d = csim._data_at(m, states[0])
+    lowest = np.inf
+    for u in schedule.act_controls(ends[0], np.array([0.0, -6e-3, 0.0, 1.0]), csim.cfg.motion):
+        d.ctrl[:] = u
+        mujoco.mj_step(m, d)
+        half_axis = d.geom_xmat[link].reshape(3, 3)[:, 2] * m.geom_size[link, 1]
+        bottom = d.geom_xpos[link, 2] - abs(half_axis[2]) - m.geom_size[link, 0]
+        table_top = d.geom_xpos[block, 2] + m.geom_size[block, 2]
+        lowest = min(lowest, bottom - table_top)
+    assert not div.any()
+    assert lowest > -0.5e-3, lowest   # contact penetration only, not bent over an edge
 
 def test_unstable_c_simulation_counts_as_diverged():
     """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""

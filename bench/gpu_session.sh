@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU measurements recorded in BENCHMARKS.md; each result lands in $1 as it finishes.
-#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table table_single sweep throughput throughput_16k scaling landscape
+#   bench/gpu_session.sh OUT table sweep     # any of: train train_sequential table table_single table_box sweep throughput throughput_16k scaling landscape
 #                                            # landscape_coated landscape_plastic landscape_thin landscape_coulomb
 #                                            # landscape_single landscape_single_coated
 #                                            # landscape_60 landscape_capsules throughput_capsules
@@ -32,9 +32,9 @@ for job in "$@"; do case $job in
   table) run table 560 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
            --physics mjx --batch 2 --segments "${SEGMENTS:-6}" --seed 0 --out "$out/table" --json
          [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
-  table_single) run table_single 300 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
-           --physics mjx --scenario single --batch 2 --seed 0 --out "$out/table_single" --json
-         [ -s "$out/table_single/table.csv" ] && rm -f "$out/table_single.json" ;;
+  table_single|table_box) run $job 300 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
+           --physics mjx --scenario "${job#table_}" --batch 2 --segments "${SEGMENTS:-6}" --seed 0 --out "$out/$job" --json
+         [ -s "$out/$job/table.csv" ] && rm -f "$out/$job.json" ;;   # one scenario's rows
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set gradient_steps=64 --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
   throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;

@@ -70,7 +70,8 @@ class PhysicsConfig:
     max_stack_stiffness: float = 3000.0
     box_wall_gap_m: float = 0.002
     park_y_m: float = 0.3              # lower sheets of the single scene are parked aside, on the table
-    table_overhang_m: float = 0.04     # the lone sheet's table reaches this far past its free edge
+    support_overhang_m: float = 0.04   # under loose sheets (box, single) the support reaches this
+                                       # far past their free edge
     hinge_damping_ratio: float = 0.02  # hinge damping in seconds (d = ratio * k)
     spine_play_m: float = 1e-5         # the book's root slides are limited to +-this
     # friction of the top interface (top sheet on the next): None (default) gives the paper's
@@ -81,9 +82,9 @@ class PhysicsConfig:
     top_interface_friction_ratio: float | None = None
 
     def __post_init__(self):
-        o = self.table_overhang_m
+        o = self.support_overhang_m
         if isinstance(o, bool) or not isinstance(o, (int, float)) or not 0.0 <= o <= 1.0:
-            raise ValueError(f"physics field 'table_overhang_m' must be a number in [0, 1] (m), "
+            raise ValueError(f"physics field 'support_overhang_m' must be a number in [0, 1] (m), "
                              f"got {o!r}")
         r = self.top_interface_friction_ratio
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float))
@@ -218,15 +219,15 @@ class SceneMapper:
             geom_pos = _set(geom_pos, (ids["bed_geoms"].reshape(-1), 2), r - g.bed_radius_m, xp)
         h = self.stack_height(p, xp)
         geom_pos = _set(geom_pos, (ids["block"], 2), h - self.base_geom_size[ids["block"], 2], xp)
-        # the stack under a book's or a box's sheets ends where they end; the lone sheet's table
-        # reaches on past its free edge, so a deep press meets the table, not the block's edge
-        lone = p.scenario == SCENARIOS.index("single")
-        block_half = 0.5 * (g.length_m + xp.where(lone, ph.table_overhang_m, 0.0))
-        geom_size = _set(geom_size, (ids["block"], 0), block_half, xp)
-        geom_pos = _set(geom_pos, (ids["block"], 0), block_half, xp)
         # only the book pins its sheets at the spine; the box's and the lone sheet rest against
         # the wall when tilted (without it the lone sheet slides off a tilted table)
         pinned = p.scenario == SCENARIOS.index("book")
+        # under loose sheets the support (the lone sheet's table; for the box, its floor and
+        # front, which the rest of the stack stands for) reaches past their free edge, so that
+        # a deep press cannot push them out and bend them down over the block's edge
+        block_half = 0.5 * (g.length_m + xp.where(pinned, 0.0, ph.support_overhang_m))
+        geom_size = _set(geom_size, (ids["block"], 0), block_half, xp)
+        geom_pos = _set(geom_pos, (ids["block"], 0), block_half, xp)
         wall_x = xp.where(pinned, -1.0, -ph.box_wall_gap_m - self.base_geom_size[ids["wall"], 0])
         geom_pos = _set(geom_pos, (ids["wall"], 0), wall_x, xp)
 

@@ -242,25 +242,32 @@ def test_lone_sheet_on_a_tilted_table_is_taken_only_by_the_finger(csim, tilt):
     assert out.sheets_moved.tolist() == [0, 1], out.final_drag_m[:, 0]
 
 
-def test_a_deep_press_does_not_bend_the_lone_sheet_over_the_table_edge(csim):
-    """The lone sheet lies on a table that reaches past its free edge: the finger pressing
-    6 mm below the surface at the edge presses it onto the table. (When the table ended at
-    the sheet's edge, this press bent a coated sheet's outer link 15 mm down over that edge.)"""
-    p = scene.nominal_scene("single", papers.COATED, 0.0)
+@pytest.mark.parametrize("scenario, x_mm", [("single", 0.0), ("box", 6.0)])
+def test_a_deep_press_does_not_bend_loose_sheets_over_the_stack_edge(csim, scenario, x_mm):
+    """Under loose sheets the support reaches past their free edge: the finger pressing 6 mm
+    below the surface at the edge presses them onto it. (When the block ended at the sheets'
+    edge, this press bent a lone coated sheet's outer link 14 mm down over that edge, and a
+    box's second sheet 16 mm.)"""
+    p = scene.nominal_scene(scenario, papers.COATED, 0.0)
     models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
     m = models[0]
-    link, block = m.geom("sheet0_geom5").id, m.geom("block").id
+    present = np.nonzero(csim.mapper.present_sheets(p))[0]
+    links = [m.geom(f"sheet{k}_geom{csim.cfg.geometry.n_links - 1}").id for k in present]
+    block = m.geom("block").id
     d = csim._data_at(m, states[0])
     lowest = np.inf
-    for u in schedule.act_controls(ends[0], np.array([0.0, -6e-3, 0.0, 1.0]), csim.cfg.motion):
+    for u in schedule.act_controls(ends[0], np.array([x_mm * 1e-3, -6e-3, 0.0, 1.0]),
+                                   csim.cfg.motion):
         d.ctrl[:] = u
         mujoco.mj_step(m, d)
-        half_axis = d.geom_xmat[link].reshape(3, 3)[:, 2] * m.geom_size[link, 1]
-        bottom = d.geom_xpos[link, 2] - abs(half_axis[2]) - m.geom_size[link, 0]
         table_top = d.geom_xpos[block, 2] + m.geom_size[block, 2]
-        lowest = min(lowest, bottom - table_top)
+        for link in links:
+            half_axis = d.geom_xmat[link].reshape(3, 3)[:, 2] * m.geom_size[link, 1]
+            bottom = d.geom_xpos[link, 2] - abs(half_axis[2]) - m.geom_size[link, 0]
+            lowest = min(lowest, bottom - table_top)
     assert not div.any()
-    assert lowest > -0.5e-3, lowest   # contact penetration only, not bent over an edge
+    assert lowest > -1e-3, lowest   # the contacts' give (0.6 mm for three sheets), no edge
+
 
 def test_unstable_c_simulation_counts_as_diverged():
     """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""

@@ -197,16 +197,16 @@ def test_scene_mapping_follows_the_physics():
     for bad in (0.0, -1.0, True, "1", 11.0):
         with pytest.raises(ValueError, match="top_interface_friction_ratio"):
             scene.PhysicsConfig(top_interface_friction_ratio=bad)
-    # only the lone sheet's table reaches past the sheets' free edge
+    # under loose sheets (box, single) the support reaches past their free edge
     block = mapper.ids["block"]
-    for name, reach in (("book", 0.0), ("box", 0.0), ("single", 0.04)):
+    for name, reach in (("book", 0.0), ("box", 0.04), ("single", 0.04)):
         fs = mapper.model_fields(scene.nominal_scene(name, papers.PRINTER, 0.0))
         far_end = fs["geom_pos"][block, 0] + fs["geom_size"][block, 0]
         assert far_end == pytest.approx(g.length_m + reach), name
         assert fs["geom_pos"][block, 0] - fs["geom_size"][block, 0] == pytest.approx(0.0), name
     for bad in (-0.01, True, "0.04", float("nan")):
-        with pytest.raises(ValueError, match="table_overhang_m"):
-            scene.PhysicsConfig(table_overhang_m=bad)
+        with pytest.raises(ValueError, match="support_overhang_m"):
+            scene.PhysicsConfig(support_overhang_m=bad)
     # every pair gets its own class's friction, whatever order MuJoCo compiled the pairs in
     expected = {"top_interface": 0.259, "sheet_sheet": 0.334, "sheet_block": 0.334,
                 "pad_sheet": scene.PhysicsConfig().pad_friction, "pad_block": 0.334}

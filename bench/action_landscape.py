@@ -268,13 +268,13 @@ def one_landscape(args, scenario, paper, tilt):
     result["counts_by_z"] = result["mjx" if "mjx" in runs else "c"]["counts_by_z"]
     result["best_action"] = result["mjx" if "mjx" in runs else "c"]["best_action"]
     if len(runs) == 2:
-        result["agreement"] = float((runs["mjx"]["moved"].clip(0, 2)
-                                     == runs["c"]["moved"].clip(0, 2)).mean())
-        result["agreement_exact_count"] = float((runs["mjx"]["moved"] == runs["c"]["moved"]).mean())
-        differ = np.nonzero(runs["mjx"]["moved"].clip(0, 2) != runs["c"]["moved"].clip(0, 2))[0]
+        mjx_moved, c_moved = runs["mjx"]["moved"], runs["c"]["moved"]
+        same = mjx_moved.clip(0, 2) == c_moved.clip(0, 2)   # same outcome: none / one / several
+        result["agreement"] = float(same.mean())
+        result["agreement_exact_count"] = float((mjx_moved == c_moved).mean())
         result["disagreements"] = [{"action": values[i].tolist(),   # grid values (mm, deg, close)
-                                    "mjx": int(runs["mjx"]["moved"][i]),
-                                    "c": int(runs["c"]["moved"][i])} for i in differ]
+                                    "mjx": int(mjx_moved[i]), "c": int(c_moved[i])}
+                                   for i in np.nonzero(~same)[0]]
     result["moved"] = main["moved"].tolist()
     result["action_values"] = values.tolist()
     return result

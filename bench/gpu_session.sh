@@ -29,12 +29,12 @@ for job in "$@"; do case $job in
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;
   train_sequential) run train_sequential 220 bench/train_speed.py --json --preset gpu \
            --set iterations=2 --no-eval --no-compile-ahead ;;   # the same, compiled one by one
-  table) run table 560 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
-           --physics mjx --batch 2 --segments "${SEGMENTS:-6}" --seed 0 --out "$out/table" --json
-         [ -s "$out/table/table.csv" ] && rm -f "$out/table.json" ;;
-  table_single|table_box) run $job 300 eval.py --checkpoint "${RUN:-runs/cpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" \
-           --physics mjx --scenario "${job#table_}" --batch 2 --segments "${SEGMENTS:-6}" --seed 0 --out "$out/$job" --json
-         [ -s "$out/$job/table.csv" ] && rm -f "$out/$job.json" ;;   # one scenario's rows
+  table|table_single|table_box)   # the whole table, or one scenario's rows
+         scenario=${job#table}; scenario=${scenario#_}
+         run $job $([ -n "$scenario" ] && echo 300 || echo 560) eval.py --checkpoint "${RUN:-runs/cpu}" \
+           --no-prop-checkpoint "${NO_PROP_RUN:-runs/cpu_no_prop}" --physics mjx ${scenario:+--scenario $scenario} \
+           --batch 2 --segments "${SEGMENTS:-6}" --seed 0 --out "$out/$job" --json
+         [ -s "$out/$job/table.csv" ] && rm -f "$out/$job.json" ;;
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set gradient_steps=64 --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
   throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;

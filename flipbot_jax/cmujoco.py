@@ -148,14 +148,19 @@ class CSimulator:
         checks it. Stepped one step at a time, for diagnosis (README, "Sheet contacts").
         """
         sheet_geoms = self.mapper.sheet_contact_geoms
+        return sum(any((int(c.geom1), int(c.geom2)) in sheet_geoms and abs(c.frame[1]) > 0.5
+                       for c in d.contact[:d.ncon])
+                   for d in self.attempt_steps(m, state, end_pose, action_si))
+
+    def attempt_steps(self, m: mujoco.MjModel, state: np.ndarray, end_pose: np.ndarray,
+                      action_si: np.ndarray):
+        """One attempt stepped one step at a time, for diagnosis: yields the data after each
+        step (the same object, updated in place)."""
         d = self._data_at(m, state)
-        crossed = 0
         for u in schedule.act_controls(end_pose, action_si, self.cfg.motion):
             d.ctrl[:] = u
             mujoco.mj_step(m, d)
-            crossed += any((int(c.geom1), int(c.geom2)) in sheet_geoms and abs(c.frame[1]) > 0.5
-                           for c in d.contact[:d.ncon])
-        return crossed
+            yield d
 
     def attempt(self, models: list, scenes: list[SceneParams], states: np.ndarray,
                 end_poses: np.ndarray, actions_si: np.ndarray) -> outcome.Outcome:

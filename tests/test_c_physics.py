@@ -1,10 +1,9 @@
 """The singulation landscape comes from the physics (C MuJoCo, float64): cheap enough for CI."""
 
-import mujoco
 import numpy as np
 import pytest
 
-from flipbot_jax import cmujoco, papers, scene, schedule
+from flipbot_jax import cmujoco, papers, scene
 from flipbot_jax.sim import SimConfig, physics_variant
 
 
@@ -254,12 +253,8 @@ def test_a_deep_press_does_not_bend_loose_sheets_over_the_stack_edge(csim, scena
     present = np.nonzero(csim.mapper.present_sheets(p))[0]
     links = [m.geom(f"sheet{k}_geom{csim.cfg.geometry.n_links - 1}").id for k in present]
     block = m.geom("block").id
-    d = csim._data_at(m, states[0])
     lowest = np.inf
-    for u in schedule.act_controls(ends[0], np.array([x_mm * 1e-3, -6e-3, 0.0, 1.0]),
-                                   csim.cfg.motion):
-        d.ctrl[:] = u
-        mujoco.mj_step(m, d)
+    for d in csim.attempt_steps(m, states[0], ends[0], np.array([x_mm * 1e-3, -6e-3, 0.0, 1.0])):
         table_top = d.geom_xpos[block, 2] + m.geom_size[block, 2]
         for link in links:
             half_axis = d.geom_xmat[link].reshape(3, 3)[:, 2] * m.geom_size[link, 1]

@@ -66,7 +66,8 @@ def main(argv=None) -> int:
                          "(default; capsule_contacts, the sheets touching the beds with their "
                          "capsules, the model before the contact points; ft_contact, a swipe "
                          "whose F/T tells the papers apart; thin_capsules, the stack before the "
-                         "beds; coulomb, near-Coulomb friction); README")
+                         "beds; coulomb, near-Coulomb friction; cg, the conjugate-gradient "
+                         "solver); README")
     ap.add_argument("--pad-offset-mm", type=float, default=None,
                     help="gripper calibration / surface-height error per attempt, x and z "
                          "(1 sigma, mm; default: training's, 0.3)")

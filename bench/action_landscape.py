@@ -44,6 +44,9 @@ def parse_args(argv=None):
     ap.add_argument("--ls-iterations", type=int, default=None)
     ap.add_argument("--c-iterations", type=int, default=100)
     ap.add_argument("--c-ls-iterations", type=int, default=50)
+    ap.add_argument("--c-solver", choices=("Newton", "CG"), default="Newton",
+                    help="C MuJoCo's constraint solver (the reference), whatever the model's "
+                         "(`--geometry '{\"solver\": \"CG\"}'` sets MJX's)")
     ap.add_argument("--closed-only", action="store_true",
                     help="only actions that close the gripper (open ones take nothing)")
     ap.add_argument("--coarse", action="store_true", help="x 3 x z 13 x theta 2 (quick look)")
@@ -158,9 +161,14 @@ def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
                 diverged=int(np.asarray(out.diverged).sum()), device=str(jax.devices()[0]))
 
 
-def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations, contact_check=False):
+def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations, contact_check=False,
+                solver="Newton"):
+    import dataclasses
+
     from flipbot_jax.cmujoco import CSimulator
 
+    sim_cfg = dataclasses.replace(sim_cfg, geometry=dataclasses.replace(sim_cfg.geometry,
+                                                                        solver=solver))
     c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls_iterations)
     t0 = time.time()
     out, obs = c.every_action(scene, actions_si, np.random.default_rng(0))
@@ -248,7 +256,7 @@ def one_landscape(args, scenario, paper, tilt):
         runs["mjx"] = landscape_mjx(sim_cfg, scene, actions_si, args.repeats)
     if args.physics in ("c", "both"):
         runs["c"] = landscape_c(sim_cfg, scene, actions_si, args.c_iterations,
-                                args.c_ls_iterations, args.contact_check)
+                                args.c_ls_iterations, args.contact_check, args.c_solver)
     for name, r in runs.items():
         counts, best = summarise(values, r["moved"])
         entry = {"counts": counts, "counts_by_z": counts_by_z(values, r["moved"]),
@@ -314,6 +322,7 @@ def plot_depth_profiles(rows, path):
 def solver_settings(args) -> dict:
     g = make_sim_config(args).geometry
     return {"mjx_precision": "float64" if args.x64 else "float32",
+            "mjx_solver": g.solver, "c_solver": args.c_solver,
             "mjx_iterations": g.solver_iterations, "mjx_ls_iterations": g.ls_iterations,
             "mjx_impl": args.impl,
             "c_iterations": args.c_iterations, "c_ls_iterations": args.c_ls_iterations,

@@ -58,6 +58,7 @@ class StackGeometry:
     interface_solreffriction: str = ""  # of the sheet and block contacts ("": their solref)
     pad_solimp: str = ""               # of the pad's contacts ("": solimp)
     timestep_s: float = 0.001
+    solver: str = "Newton"       # MuJoCo's constraint solver: "Newton" or "CG" (BENCHMARKS.md)
     solver_iterations: int = 16  # Newton: converges on this model; 8 does not (BENCHMARKS.md)
     ls_iterations: int = 10
     neighbour_links: int = 1     # capsule contacts: link i of a sheet meets links i-n..i+n below
@@ -96,6 +97,8 @@ class StackGeometry:
         if self.interface_contacts == "points" and not self.has_beds:
             raise ValueError("geometry field 'interface_contacts' 'points' needs beds "
                              "('bed_radius_m' > 0)")
+        if self.solver not in ("Newton", "CG"):
+            raise ValueError(f"geometry field 'solver' must be 'Newton' or 'CG', got {self.solver!r}")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "
                              f"got {self.cone!r}")
@@ -195,7 +198,7 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
         '<mujoco model="flipbot_stack">',
         '  <compiler angle="radian" autolimits="true"/>',
         f'  <option timestep="{g.timestep_s}" iterations="{g.solver_iterations}" '
-        f'ls_iterations="{g.ls_iterations}" solver="Newton" cone="{g.cone}" '
+        f'ls_iterations="{g.ls_iterations}" solver="{g.solver}" cone="{g.cone}" '
         + (f'impratio="{g.impratio}" ' if g.impratio != 1.0 else '')
         + 'integrator="implicitfast" gravity="0 0 -9.81">',
         '    <flag warmstart="enable"/>',

@@ -58,7 +58,7 @@ class SimConfig:
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
 
 
-PHYSICS_VARIANTS = ("default", "capsule_contacts", "ft_contact", "thin_capsules", "coulomb")
+PHYSICS_VARIANTS = ("default", "capsule_contacts", "ft_contact", "thin_capsules", "coulomb", "cg")
 IMPLS = ("jax", "warp")
 
 
@@ -96,6 +96,10 @@ def physics_variant(name: str) -> SimConfig:
       sheet at deep presses, more often at steeper tilt, in C MuJoCo; MJX float32 (CPU) misses
       those takes, C needs 24 / 12 solver iterations to converge, and both run at about 0.65x
       the default's speed (README, "Near-Coulomb friction takes a second sheet").
+    cg: the default model solved by MuJoCo's conjugate-gradient solver instead of Newton's
+      method, at the same iteration counts unless given (`SimConfig.with_solver`): no Hessian to
+      build and factor per iteration, so each is cheaper; whether it gives Newton's outcomes
+      and speed is measured in BENCHMARKS.md ("The conjugate-gradient solver").
     """
     if name == "default":
         return SimConfig()
@@ -109,6 +113,8 @@ def physics_variant(name: str) -> SimConfig:
             motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
     if name == "thin_capsules":
         return _default_with(geometry=dict(bed_radius_m=0.0, interface_contacts="capsule"))
+    if name == "cg":
+        return _default_with(geometry=dict(solver="CG"))
     if name == "coulomb":
         return _default_with(geometry=dict(impratio=10.0, interface_contacts="capsule"),
                              physics=dict(top_interface_friction_ratio=1.0))

@@ -283,6 +283,13 @@ def test_physics_variants():
     assert dataclasses.replace(c.physics, top_interface_friction_ratio=None) == \
         scene.PhysicsConfig()
     assert c.physics.top_interface_friction_ratio == 1.0 and c.motion == SimConfig().motion
+    # cg: the default model, MuJoCo's conjugate-gradient solver
+    cg = physics_variant("cg")
+    assert dataclasses.replace(cg.geometry, solver="Newton") == SimConfig().geometry
+    assert mujoco.MjModel.from_xml_string(mjcf.build_xml(cg.geometry)).opt.solver == \
+        mujoco.mjtSolver.mjSOL_CG
+    with pytest.raises(ValueError, match="'solver'"):
+        mjcf.StackGeometry(solver="PGS")
 
 
 def test_sheets_lie_on_beds_flush_with_the_surface():

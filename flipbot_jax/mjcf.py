@@ -98,7 +98,8 @@ class StackGeometry:
             raise ValueError("geometry field 'interface_contacts' 'points' needs beds "
                              "('bed_radius_m' > 0)")
         if self.solver not in ("Newton", "CG"):
-            raise ValueError(f"geometry field 'solver' must be 'Newton' or 'CG', got {self.solver!r}")
+            raise ValueError(f"geometry field 'solver' must be 'Newton' or 'CG', "
+                             f"got {self.solver!r}")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "
                              f"got {self.cone!r}")

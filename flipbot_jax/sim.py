@@ -98,8 +98,9 @@ def physics_variant(name: str) -> SimConfig:
       the default's speed (README, "Near-Coulomb friction takes a second sheet").
     cg: the default model solved by MuJoCo's conjugate-gradient solver instead of Newton's
       method, at the same iteration counts unless given (`SimConfig.with_solver`): no Hessian to
-      build and factor per iteration, so each is cheaper; whether it gives Newton's outcomes
-      and speed is measured in BENCHMARKS.md ("The conjugate-gradient solver").
+      build and factor per iteration, so each is cheaper. Measured, no gain: at 16 / 10 MJX
+      gives C's outcomes on 31% of the coarse book grid and runs no faster, at 100 / 10 on 86%
+      at 3.9x the time (BENCHMARKS.md, "The conjugate-gradient solver").
     """
     if name == "default":
         return SimConfig()

@@ -44,8 +44,9 @@ def parse_args(argv=None):
     ap.add_argument("--ls-iterations", type=int, default=None)
     ap.add_argument("--c-iterations", type=int, default=100)
     ap.add_argument("--c-ls-iterations", type=int, default=50)
-    ap.add_argument("--c-solver", choices=("Newton", "CG"), default="Newton",
-                    help="C MuJoCo's constraint solver (the reference), whatever the model's "
+    ap.add_argument("--c-solver", default="Newton",
+                    help="C MuJoCo's constraint solver (the reference; Newton or CG, "
+                         "flipbot_jax.mjcf.SOLVERS), whatever the model's "
                          "(`--geometry '{\"solver\": \"CG\"}'` sets MJX's)")
     ap.add_argument("--closed-only", action="store_true",
                     help="only actions that close the gripper (open ones take nothing)")
@@ -163,13 +164,10 @@ def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
 
 def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations, contact_check=False,
                 solver="Newton"):
-    import dataclasses
-
     from flipbot_jax.cmujoco import CSimulator
 
-    sim_cfg = dataclasses.replace(sim_cfg, geometry=dataclasses.replace(sim_cfg.geometry,
-                                                                        solver=solver))
-    c = CSimulator(sim_cfg, solver_iterations=iterations, ls_iterations=ls_iterations)
+    c = CSimulator(sim_cfg.with_solver(solver=solver), solver_iterations=iterations,
+                   ls_iterations=ls_iterations)
     t0 = time.time()
     out, obs = c.every_action(scene, actions_si, np.random.default_rng(0))
     r = dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),

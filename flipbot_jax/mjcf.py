@@ -37,6 +37,9 @@ MODELS_DIR = Path(__file__).resolve().parent.parent / "mjx_models"
 GROUP_SHEET, GROUP_SUPPORT, GROUP_GRIPPER, GROUP_COLLIDER = 1, 2, 3, 4
 
 
+SOLVERS = ("Newton", "CG")   # MuJoCo constraint solvers the model may name
+
+
 @dataclasses.dataclass(frozen=True)
 class StackGeometry:
     """Static structure of the scene: sizes that change shapes, so they are compiled in."""
@@ -97,8 +100,8 @@ class StackGeometry:
         if self.interface_contacts == "points" and not self.has_beds:
             raise ValueError("geometry field 'interface_contacts' 'points' needs beds "
                              "('bed_radius_m' > 0)")
-        if self.solver not in ("Newton", "CG"):
-            raise ValueError(f"geometry field 'solver' must be 'Newton' or 'CG', "
+        if self.solver not in SOLVERS:
+            raise ValueError(f"geometry field 'solver' must be one of {SOLVERS}, "
                              f"got {self.solver!r}")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ValueError(f"geometry field 'cone' must be 'pyramidal' or 'elliptic', "

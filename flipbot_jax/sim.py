@@ -47,12 +47,14 @@ class SimConfig:
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"sim field '{name}' must be a positive integer, got {v!r}")
 
-    def with_solver(self, iterations: int | None = None,
-                    ls_iterations: int | None = None) -> "SimConfig":
-        """The same simulator with another Newton / line-search iteration count (None keeps
-        the model's); the setting is written into the MJCF, so C MuJoCo and MJX share it."""
+    def with_solver(self, iterations: int | None = None, ls_iterations: int | None = None,
+                    solver: str | None = None) -> "SimConfig":
+        """The same simulator with another solver iteration / line-search count or solver
+        ("Newton" or "CG"; None keeps the model's); the setting is written into the MJCF, so C
+        MuJoCo and MJX share it."""
         solver = {k: v for k, v in (("solver_iterations", iterations),
-                                    ("ls_iterations", ls_iterations)) if v is not None}
+                                    ("ls_iterations", ls_iterations),
+                                    ("solver", solver)) if v is not None}
         if not solver:
             return self
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))

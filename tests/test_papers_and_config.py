@@ -286,6 +286,7 @@ def test_physics_variants():
     # cg: the default model, MuJoCo's conjugate-gradient solver
     cg = physics_variant("cg")
     assert dataclasses.replace(cg.geometry, solver="Newton") == SimConfig().geometry
+    assert SimConfig().with_solver(solver="CG") == cg
     assert mujoco.MjModel.from_xml_string(mjcf.build_xml(cg.geometry)).opt.solver == \
         mujoco.mjtSolver.mjSOL_CG
     with pytest.raises(ValueError, match="'solver'"):

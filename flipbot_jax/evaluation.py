@@ -141,13 +141,16 @@ def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 10
                     batch: int = 1, ft_noise: float = _NOISE.ft_noise_std,
                     depth_noise: float = _NOISE.depth_noise_std_m,
                     pad_offset_std: float = _NOISE.pad_offset_std_m, segments: int = 1,
-                    max_lanes: int = 512, on_done=None) -> list[SceneResult]:
+                    max_lanes: int = 512, on_done=None,
+                    on_attempt=None) -> list[SceneResult]:
     """Many scenes' protocols on C MuJoCo, every (job, stack, page range) one lane of one batch
     (at most `max_lanes` attempts per rollout call): `jobs` = [(method, policy, scenario,
     paper, tilt)], as `run_protocols_mjx` takes them. Each attempt draws its noise from one
     generator in lane order, so one job gives what `run_protocol` gives; more jobs give the
-    same protocol with other draws. `on_done(index, result)` is called as each job finishes.
-    Returns one SceneResult per job, in order."""
+    same protocol with other draws. `on_done(index, result)` is called as each job finishes;
+    `on_attempt(jobs, pages, values, outcome)` after every batch of attempts, with each live
+    lane's job index, the page it attempted, the grid values it chose and the C Outcome (to
+    trace failures; `bench/protocol_failures.py`). Returns one SceneResult per job, in order."""
     if not isinstance(max_lanes, int) or max_lanes < 1:
         raise ValueError(f"max_lanes must be an integer >= 1, got {max_lanes!r}")
     rng = np.random.default_rng(seed)
@@ -178,6 +181,8 @@ def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 10
                 infer_s[live[sel]] += (time.perf_counter() - t) / sel.sum()
             si = values * np.array([1e-3, 1e-3, np.pi / 180, 1.0])
             out = csim.attempt(models, scenes, states, ends, si)
+            if on_attempt is not None:
+                on_attempt(lane_job[live], pages[live].copy(), values, out)
             moved = np.where(div, 0, out.sheets_moved)
             successes[live] += (out.mode == 0) & ~div
             robot_s[live] += out.duration_s

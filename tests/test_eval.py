@@ -90,6 +90,23 @@ def test_c_one_batch_same_seed_same_rows_and_one_scene_as_scene_by_scene(capsys,
     assert batches == [1, 1]   # scene by scene, then the flag's: one job each
 
 
+def test_protocol_failures_traces_every_attempt_of_evals_row(capsys, tmp_path):
+    """bench/protocol_failures.py runs a scene's protocol as eval.py does (same rate and
+    attempts as its row) and accounts for every attempt by outcome, page and action."""
+    (row, _) = run_eval(capsys, tmp_path)
+    trace = _bench("protocol_failures")
+    assert trace.main(["--flexflip", "--scenario", "single", "--paper", "printer", "--tilt",
+                       "30", "--single-attempts", "4", "--batch", "2", "--seed", "3",
+                       "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (report["row_sr"], report["attempts"]) == (row["sr"], row["attempts"])
+    assert report["sr"] == row["sr"] and sum(report["modes"].values()) == row["attempts"]
+    [chosen] = report["most_chosen_actions"]   # Flex&Flip: one action for a paper
+    assert sum(chosen["outcomes"].values()) == row["attempts"] and chosen["action"][3] == 1
+    with pytest.raises(SystemExit):
+        trace.parse_args(["--flexflip", "--batch", "0"])
+
+
 @pytest.mark.parametrize("args, message", [
     (["--paper", "cardboard"], "unknown paper"),
     (["--tilt", "80"], "tilt"),

@@ -94,8 +94,9 @@ def physics_variant(name: str) -> SimConfig:
     coulomb: friction close to Coulomb's (impratio 10: MuJoCo's friction regulariser 10x
       stiffer than the normal one, so that interfaces creep far less below the friction limit),
       and every sheet interface at the paper's static friction, the top one included, so that
-      the physics rather than the mapping decides which interface slips. It takes a second
-      sheet at deep presses, more often at steeper tilt, in C MuJoCo; MJX float32 (CPU) misses
+      the physics rather than the mapping decides which interface slips. It took a second
+      sheet at deep presses, more often at steeper tilt, in C MuJoCo 4.0.1 (since 4.2 it takes
+      none on printer paper's grid at 0 or 60 deg); MJX float32 (CPU) missed
       those takes, C needs 24 / 12 solver iterations to converge, and both run at about 0.65x
       the default's speed (README, "Near-Coulomb friction takes a second sheet").
     cg: the default model solved by MuJoCo's conjugate-gradient solver instead of Newton's
@@ -126,19 +127,23 @@ def physics_variant(name: str) -> SimConfig:
 
 def _warp_model(mj_model: mujoco.MjModel) -> mjx.Model:
     """The MuJoCo Warp model, warning on contact and constraint overflow only (the JAX
-    pipeline stops at its iteration counts silently too)."""
+    pipeline stops at its iteration counts silently too), in Warp's deterministic mode (stable
+    contact order, canonical constraint rows, order-invariant atomic sums): without it, Warp's
+    GPU kernels gave identical inputs of one batch different outcomes (BENCHMARKS.md)."""
     try:
         import warp  # noqa: F401
     except ImportError as e:
         raise ImportError("sim field 'impl' is 'warp', which needs the warp-lang package: "
                           "pip install -e '.[warp]'") from e
     from mujoco.mjx.third_party.mujoco_warp import OverflowType
+    from mujoco.mjx.third_party.mujoco_warp._src.types import DeterminismType
 
     m = mjx.put_model(mj_model, impl="warp")
     quiet = int(OverflowType.ITERATIONS) | int(OverflowType.LS_ITERATIONS)
     opt = m.opt
-    return m.replace(opt=opt.replace(
-        _impl=opt._impl.replace(warn_overflow=opt._impl.warn_overflow & ~quiet)))
+    return m.replace(opt=opt.replace(_impl=opt._impl.replace(
+        warn_overflow=opt._impl.warn_overflow & ~quiet,
+        deterministic=int(DeterminismType.ALL))))
 
 
 class Simulator:

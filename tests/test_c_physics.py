@@ -127,6 +127,9 @@ def test_multi_sheet_failures_grow_with_tilt(csim):
     assert several[60.0] > several[0.0], several
 
 
+@pytest.mark.xfail(strict=True, reason="known limitation (README, near-Coulomb friction): since "
+                   "MuJoCo 4.2 the variant takes no second sheet (whole grid, printer: 0 at 0 and "
+                   "at 60 deg; on 4.0.1: 6 and 12)")
 def test_coulomb_variant_takes_several_deep_and_more_at_60_deg():
     """The opt-in near-Coulomb friction (sim.physics_variant('coulomb')) takes a second sheet,
     only below the surface, and on more of printer paper's coarse closing actions at 60 deg than
@@ -270,13 +273,7 @@ def test_unstable_c_simulation_counts_as_diverged():
     assert cmujoco.CSimulator._was_reset(t).tolist() == [False, True]
 
 
-@pytest.mark.parametrize("paper", [
-    "printer",
-    pytest.param("coated", marks=pytest.mark.xfail(
-        strict=True, reason="known limitation (BENCHMARKS.md, contact points): at 16 / 10 one "
-        "coarse action of coated paper, (+6, -5, 3, close), takes two sheets where 100 / 50 "
-        "takes none (77 of 78 agree; 20 / 10 agrees on all 78)")),
-])
+@pytest.mark.parametrize("paper", ["printer", "coated"])   # coated: 77 of 78 on MuJoCo 4.0.1
 def test_the_default_solver_setting_is_converged(csim, default_csim, paper):
     """At the model's own Newton / line-search iterations, C MuJoCo gives the outcomes of
     100 / 50 on every coarse closing action."""

@@ -35,3 +35,12 @@ def test_warp_keeps_each_scene_of_a_batch_where_jax_does():
     drag_jax, drag_warp = settled("jax", scenes), settled("warp", scenes)
     assert np.all(np.abs(drag_jax) < 0.004), drag_jax
     np.testing.assert_allclose(drag_warp, drag_jax, atol=0.001)
+
+
+def test_warp_model_runs_in_warps_deterministic_mode():
+    """Identical inputs must give identical outcomes (the environment issue); Warp's GPU
+    kernels did not without its deterministic mode (BENCHMARKS.md)."""
+    from mujoco.mjx.third_party.mujoco_warp._src.types import DeterminismType
+
+    sim = Simulator(SimConfig(impl="warp", warp_max_batch=1))
+    assert sim.base_model.opt._impl.deterministic == int(DeterminismType.ALL)

@@ -128,12 +128,12 @@ def test_multi_sheet_failures_grow_with_tilt(csim):
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation (README, near-Coulomb friction): since "
-                   "MuJoCo 4.2 the variant takes no second sheet (whole grid, printer: 0 at 0 and "
-                   "at 60 deg; on 4.0.1: 6 and 12)")
+                   "MuJoCo 4.2 the variant takes no second sheet on printer paper (coarse and "
+                   "whole grid: 0 at 0 and at 60 deg; on 4.0.1: 2 and 4, whole grid 6 and 12)")
 def test_coulomb_variant_takes_several_deep_and_more_at_60_deg():
     """The opt-in near-Coulomb friction (sim.physics_variant('coulomb')) takes a second sheet,
     only below the surface, and on more of printer paper's coarse closing actions at 60 deg than
-    at 0 (measured: 2 and 4 of 78, C MuJoCo 100 / 50)."""
+    at 0 (measured on MuJoCo 4.0.1: 2 and 4 of 78, C MuJoCo 100 / 50)."""
     z_mm = coarse_closing_actions()[:, 1] * 1e3
     variant = cmujoco.CSimulator(physics_variant("coulomb"), solver_iterations=100,
                                  ls_iterations=50)

@@ -23,7 +23,11 @@ run() {   # name, time limit (s), command...
   timeout "$limit" python3 "$@" > "$out/$name.json" 2>> "$log"
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
-for job in "$@"; do case $job in
+for job in "$@"; do
+  if [[ $job == warp_* ]] && ! python3 -c "import warp" 2>/dev/null; then   # 150 MB: not carried
+    echo "== $job skipped: warp-lang is not installed on this machine" >> "$log"; continue
+  fi
+  case $job in
   train) run train_gpu 280 bench/train_speed.py --json --preset gpu --set iterations=10 --no-eval \
            --out /tmp/train_gpu   # cold start to 90%, the iteration compiled beside the reset
          cp /tmp/train_gpu/metrics.csv /tmp/train_gpu/summary.json "$out/" 2>/dev/null ;;

@@ -70,19 +70,16 @@ def method_policy(args, paper):
 def summarise(records, page_bin: int, top: int) -> dict:
     """records: (page, action tuple, mode name) of every attempt."""
     modes = collections.Counter(m for _, _, m in records)
-    by_page = collections.defaultdict(collections.Counter)
+    by_page = collections.defaultdict(collections.Counter)   # keyed by a range's first page
     by_action = collections.defaultdict(collections.Counter)
     for page, action, mode in records:
-        lo = page // page_bin * page_bin
-        by_page[f"{lo}-{lo + page_bin - 1}"][mode] += 1
+        by_page[page // page_bin * page_bin][mode] += 1
         by_action[action][mode] += 1
     chosen = sorted(by_action.items(), key=lambda kv: -sum(kv[1].values()))[:top]
     return {
         "attempts": len(records),
-        "sr": modes["success"] / max(len(records), 1),
         "modes": dict(modes),
-        "by_pages": {k: dict(v) for k, v in sorted(by_page.items(),
-                                                   key=lambda kv: int(kv[0].split("-")[0]))},
+        "by_pages": {f"{lo}-{lo + page_bin - 1}": dict(c) for lo, c in sorted(by_page.items())},
         "most_chosen_actions": [{"action": list(a), "outcomes": dict(c)} for a, c in chosen],
         "distinct_actions": len(by_action),
     }
@@ -116,7 +113,7 @@ def main(argv=None) -> int:
                                on_attempt=on_attempt)
     report = {"method": name, "scenario": args.scenario, "paper": paper.name, "tilt": tilt,
               "seed": args.seed, "batch": args.batch, "segments": args.segments,
-              "row_sr": result.sr} | summarise(records, args.page_bin, args.top)
+              "sr": result.sr} | summarise(records, args.page_bin, args.top)
     if args.json:
         print(json.dumps(report))
         return 0

@@ -182,7 +182,7 @@ def run_protocols_c(csim: CSimulator, jobs, seed: int, single_attempts: int = 10
             si = values * np.array([1e-3, 1e-3, np.pi / 180, 1.0])
             out = csim.attempt(models, scenes, states, ends, si)
             if on_attempt is not None:
-                on_attempt(lane_job[live], pages[live].copy(), values, out)
+                on_attempt(lane_job[live], pages[live], values, out)   # indexed: a copy
             moved = np.where(div, 0, out.sheets_moved)
             successes[live] += (out.mode == 0) & ~div
             robot_s[live] += out.duration_s

@@ -135,8 +135,7 @@ def _warp_model(mj_model: mujoco.MjModel) -> mjx.Model:
     except ImportError as e:
         raise ImportError("sim field 'impl' is 'warp', which needs the warp-lang package: "
                           "pip install -e '.[warp]'") from e
-    from mujoco.mjx.third_party.mujoco_warp import OverflowType
-    from mujoco.mjx.third_party.mujoco_warp._src.types import DeterminismType
+    from mujoco.mjx.third_party.mujoco_warp import DeterminismType, OverflowType
 
     m = mjx.put_model(mj_model, impl="warp")
     quiet = int(OverflowType.ITERATIONS) | int(OverflowType.LS_ITERATIONS)

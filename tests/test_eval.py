@@ -99,8 +99,9 @@ def test_protocol_failures_traces_every_attempt_of_evals_row(capsys, tmp_path):
                        "30", "--single-attempts", "4", "--batch", "2", "--seed", "3",
                        "--json"]) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert (report["row_sr"], report["attempts"]) == (row["sr"], row["attempts"])
-    assert report["sr"] == row["sr"] and sum(report["modes"].values()) == row["attempts"]
+    assert (report["sr"], report["attempts"]) == (row["sr"], row["attempts"])
+    assert sum(report["modes"].values()) == row["attempts"]
+    assert report["modes"].get("success", 0) == round(row["sr"] * row["attempts"])
     [chosen] = report["most_chosen_actions"]   # Flex&Flip: one action for a paper
     assert sum(chosen["outcomes"].values()) == row["attempts"] and chosen["action"][3] == 1
     with pytest.raises(SystemExit):

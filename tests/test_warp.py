@@ -40,7 +40,7 @@ def test_warp_keeps_each_scene_of_a_batch_where_jax_does():
 def test_warp_model_runs_in_warps_deterministic_mode():
     """Identical inputs must give identical outcomes (the environment issue); Warp's GPU
     kernels did not without its deterministic mode (BENCHMARKS.md)."""
-    from mujoco.mjx.third_party.mujoco_warp._src.types import DeterminismType
+    from mujoco.mjx.third_party.mujoco_warp import DeterminismType
 
     sim = Simulator(SimConfig(impl="warp", warp_max_batch=1))
     assert sim.base_model.opt._impl.deterministic == int(DeterminismType.ALL)

@@ -112,22 +112,7 @@ def main(argv=None) -> int:
                 raise ValueError(f"--segments: {err}") from None
         papers = [load_paper(p) for p in (args.paper or ["printer", "coated", "plastic"])]
         tilts = [validate_tilt(t) for t in (args.tilt or [0.0, 30.0, 60.0])]
-        methods = []   # (name, paper -> batch policy)
-        if not args.no_flexflip:
-            from flipbot_jax.flexflip import flexflip_policy
-
-            methods.append(("flexflip", flexflip_policy))
-        if args.no_prop_checkpoint:
-            methods.append(("flipbot_no_prop", _any_paper(
-                jax_policy(Path(args.no_prop_checkpoint), expect_no_prop=True,
-                           physics_variant=args.physics_variant))))
-        if args.checkpoint:
-            methods.append(("flipbot", _any_paper(
-                jax_policy(Path(args.checkpoint), physics_variant=args.physics_variant))))
-        if args.policy:
-            methods.append(("exported", _any_paper(numpy_policy(Path(args.policy)))))
-        if args.fixed_action:
-            methods.append(("fixed", _any_paper(fixed_policy(args.fixed_action))))
+        methods = method_policies(args)
     except ValueError as err:
         print(f"eval.py: error: {err}", file=sys.stderr)
         return 2
@@ -194,6 +179,29 @@ def main(argv=None) -> int:
                   f"  PPH {r['pph']:5.0f}  ({r['attempts']} attempts)")
         print(f"table: {paths['markdown']}, {paths['csv']}, {paths['chart']}")
     return 0
+
+
+def method_policies(args) -> list:
+    """(name, paper -> batch policy) of each method that `args` names, in the table's order.
+    Reads args.no_flexflip, no_prop_checkpoint, checkpoint, policy, fixed_action and
+    physics_variant (None: no check of the variant a run was trained on)."""
+    methods = []
+    if not args.no_flexflip:
+        from flipbot_jax.flexflip import flexflip_policy
+
+        methods.append(("flexflip", flexflip_policy))
+    if args.no_prop_checkpoint:
+        methods.append(("flipbot_no_prop", _any_paper(
+            jax_policy(Path(args.no_prop_checkpoint), expect_no_prop=True,
+                       physics_variant=args.physics_variant))))
+    if args.checkpoint:
+        methods.append(("flipbot", _any_paper(
+            jax_policy(Path(args.checkpoint), physics_variant=args.physics_variant))))
+    if args.policy:
+        methods.append(("exported", _any_paper(numpy_policy(Path(args.policy)))))
+    if args.fixed_action:
+        methods.append(("fixed", _any_paper(fixed_policy(args.fixed_action))))
+    return methods
 
 
 def _any_paper(policy):

@@ -23,9 +23,11 @@ run() {   # name, time limit (s), command...
   timeout "$limit" python3 "$@" > "$out/$name.json" 2>> "$log"
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
+have_warp=   # asked once, at the first Warp job (warp-lang: bench/warp_pieces.sh)
 for job in "$@"; do
-  if [[ $job == warp_* ]] && ! python3 -c "import warp" 2>/dev/null; then   # 150 MB: not carried
-    echo "== $job skipped: warp-lang is not installed on this machine" >> "$log"; continue
+  if [[ $job == warp_* ]]; then
+    [[ -n $have_warp ]] || { python3 -c "import warp" 2>/dev/null && have_warp=yes || have_warp=no; }
+    [[ $have_warp == yes ]] || { echo "== $job skipped: warp-lang is not installed on this machine" >> "$log"; continue; }
   fi
   case $job in
   train) run train_gpu 280 bench/train_speed.py --json --preset gpu --set iterations=10 --no-eval \

@@ -19,7 +19,6 @@ import collections
 import json
 import os
 import sys
-from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -50,21 +49,15 @@ def parse_args(argv=None):
 
 
 def method_policy(args, paper):
-    """(name, batch policy in grid values) of the method the arguments name."""
-    import eval as evaluate
+    """(name, batch policy in grid values) of the one method the arguments name, as eval.py
+    builds it."""
+    from eval import method_policies
 
-    if args.flexflip:
-        from flipbot_jax.flexflip import flexflip_policy
-
-        return "flexflip", flexflip_policy(paper)
-    if args.fixed_action:
-        return "fixed", evaluate.fixed_policy(args.fixed_action)
-    if args.export:
-        return "exported", evaluate.numpy_policy(Path(args.export))
-    if args.no_prop_checkpoint:
-        return "flipbot_no_prop", evaluate.jax_policy(Path(args.no_prop_checkpoint),
-                                                      expect_no_prop=True)
-    return "flipbot", evaluate.jax_policy(Path(args.checkpoint))
+    [(name, by_paper)] = method_policies(argparse.Namespace(
+        no_flexflip=not args.flexflip, no_prop_checkpoint=args.no_prop_checkpoint,
+        checkpoint=args.checkpoint, policy=args.export, fixed_action=args.fixed_action,
+        physics_variant=None))
+    return name, by_paper(paper)
 
 
 def summarise(records, page_bin: int, top: int) -> dict:

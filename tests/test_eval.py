@@ -391,3 +391,18 @@ def test_ranking_summary_counts_the_paper_order_per_table_and_on_the_mean(tmp_pa
     (tmp_path / "bad.csv").write_text("scenario,paper\nbook,printer\n")
     with pytest.raises(ValueError, match="tilt"):
         read_csv(tmp_path / "bad.csv")
+
+
+def test_zero_shot_seeds_takes_the_largest_printer_gap_at_one_tilt_and_names_bad_input(capsys):
+    """bench/zero_shot_seeds.py: the gap of one evaluation is the largest printer SR minus an
+    unseen paper's at the same tilt; bad flags and run folders are named, rc 2, before any work."""
+    script = _bench("zero_shot_seeds")
+    sr = {("printer", 0.0): 100.0, ("printer", 60.0): 90.0, ("coated", 0.0): 95.0,
+          ("coated", 60.0): 70.0, ("plastic", 0.0): 85.0}
+    assert script.largest_gap(sr) == dict(points=20.0, paper="coated", tilt=60.0)
+    with pytest.raises(ValueError, match="printer"):
+        script.largest_gap({("coated", 0.0): 90.0})
+    assert script.main(["runs/none", "--eval-seeds", "0"]) == 2
+    assert "--eval-seeds" in capsys.readouterr().err
+    assert script.main(["/nonexistent/run"]) == 2
+    assert "zero_shot_seeds.py: error" in capsys.readouterr().err

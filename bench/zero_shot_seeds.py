@@ -24,16 +24,6 @@ from pathlib import Path
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-def largest_gap(sr: dict[tuple[str, float], float]) -> dict:
-    """Largest printer-minus-unseen-paper SR at one tilt (points), with where it is."""
-    gaps = [(sr[("printer", t)] - v, p, t) for (p, t), v in sr.items()
-            if p != "printer" and ("printer", t) in sr]
-    if not gaps:
-        raise ValueError("need printer paper and at least one other paper at the same tilt")
-    points, paper, tilt = max(gaps)
-    return dict(points=points, paper=paper, tilt=tilt)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", help="training run folders (method flipbot)")
@@ -49,12 +39,14 @@ def main(argv=None) -> int:
     from eval import jax_policy
     from flipbot_jax.papers import load_paper
     from flipbot_jax.scene import validate_tilt
+    from flipbot_jax.table import largest_zero_shot_gap
 
     try:
         if args.eval_seeds < 1 or args.batch < 1:
             raise ValueError("--eval-seeds and --batch must be >= 1")
-        names = ["printer"] + [p for p in (args.paper or ["coated", "plastic"]) if p != "printer"]
-        papers = [load_paper(p) for p in names]
+        papers = [load_paper(p) for p in ["printer"] + (args.paper or ["coated", "plastic"])]
+        if not {p.name for p in papers} - {"printer"}:
+            raise ValueError("--paper: give at least one paper other than printer")
         tilts = [validate_tilt(t) for t in (args.tilt or [0.0, 30.0, 60.0])]
         policies = {run: jax_policy(Path(run)) for run in args.runs}
     except (ValueError, FileNotFoundError) as err:
@@ -69,7 +61,7 @@ def main(argv=None) -> int:
     t0 = time.time()
     report, all_gaps = {}, []
     for run, policy in policies.items():
-        per_seed = []
+        per_seed, gaps = [], []
         for seed in range(args.eval_seeds):
             sr = {}
             for paper in papers:
@@ -78,12 +70,12 @@ def main(argv=None) -> int:
                                              seed, batch=args.batch)
                     sr[(paper.name, tilt)] = 100 * res.row()["sr"]
             per_seed.append(sr)
+            gaps.append(largest_zero_shot_gap(sr))
             print(f"zero_shot_seeds.py: {run} seed {seed}: largest gap "
-                  f"{largest_gap(sr)['points']:.1f} points, {time.time() - t0:.0f} s",
+                  f"{gaps[-1]['points']:.1f} points, {time.time() - t0:.0f} s",
                   file=sys.stderr, flush=True)
         keys = list(per_seed[0])
         mean = {k: statistics.fmean(s[k] for s in per_seed) for k in keys}
-        gaps = [largest_gap(s) for s in per_seed]
         all_gaps += [g["points"] for g in gaps]
         report[run] = dict(
             sr={f"{p}@{t:g}": [round(s[(p, t)], 2) for s in per_seed] for p, t in keys},
@@ -91,7 +83,7 @@ def main(argv=None) -> int:
             sr_sd={f"{p}@{t:g}": round(statistics.stdev(s[(p, t)] for s in per_seed), 2)
                    if len(per_seed) > 1 else 0.0 for p, t in keys},
             gap_per_seed=[round(g["points"], 2) for g in gaps],
-            gap_of_means=largest_gap(mean),
+            gap_of_means=largest_zero_shot_gap(mean),
             seeds_within_limit=sum(g["points"] <= args.limit for g in gaps))
     print(json.dumps(dict(
         limit=args.limit, eval_seeds=args.eval_seeds, batch=args.batch, runs=report,

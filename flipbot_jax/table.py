@@ -110,6 +110,17 @@ def read_csv(path: Path) -> list[dict]:
 PAPER_ORDER = ("flipbot", "flipbot_no_prop", "flexflip")   # the paper's ranking, best first
 
 
+def largest_zero_shot_gap(sr: dict[tuple[str, float], float]) -> dict | None:
+    """The issue's zero-shot gap from {(paper, tilt): SR}: the largest printer SR minus another
+    paper's SR at the same tilt, as dict(points, paper, tilt); None without such a pair."""
+    gaps = [(sr[("printer", t)] - v, p, t) for (p, t), v in sr.items()
+            if p != "printer" and ("printer", t) in sr]
+    if not gaps:
+        return None
+    points, paper, tilt = max(gaps)
+    return dict(points=points, paper=paper, tilt=tilt)
+
+
 def ranking_summary(tables: list[list[dict]]) -> dict:
     """How a set of tables (one per training seed, say) ranks the three methods: on each
     table and on the per-scene mean over them, the scenes where Flipbot >= w/o prop >=
@@ -131,16 +142,12 @@ def ranking_summary(tables: list[list[dict]]) -> dict:
                  for s in scenes}
         pairs = {f"{a}>={b}": sum(at(s, a) >= at(s, b) for s in scenes)
                  for i, a in enumerate(PAPER_ORDER) for b in PAPER_ORDER[i + 1:]}
-        gaps = [(at(("book", "printer", t), "flipbot") - at(("book", p, t), "flipbot"), p, t)
-                for (sc, p, t) in scenes if sc == "book" and p != "printer"
-                and ("book", "printer", t) in scenes]
+        book_sr = {(p, t): at((sc, p, t), "flipbot") for (sc, p, t) in scenes if sc == "book"}
         means = {sc: {m: sum(at(s, m) for s in scenes if s[0] == sc)
                       / sum(s[0] == sc for s in scenes) for m in PAPER_ORDER}
                  for sc in sorted({s[0] for s in scenes})}
-        gap = max(gaps, default=None)
         return dict(order_holds=sum(holds.values()), pairs=pairs, scenario_means=means,
-                    largest_book_zero_shot_gap=None if gap is None else
-                    dict(points=gap[0], paper=gap[1], tilt=gap[2]),
+                    largest_book_zero_shot_gap=largest_zero_shot_gap(book_sr),
                     order_fails=[list(s) for s in scenes if not holds[s]])
 
     return dict(scenes=len(scenes), per_table=[summary(t) for t in by_table], mean=summary(mean))

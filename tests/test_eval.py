@@ -394,14 +394,18 @@ def test_ranking_summary_counts_the_paper_order_per_table_and_on_the_mean(tmp_pa
 
 
 def test_zero_shot_seeds_takes_the_largest_printer_gap_at_one_tilt_and_names_bad_input(capsys):
-    """bench/zero_shot_seeds.py: the gap of one evaluation is the largest printer SR minus an
-    unseen paper's at the same tilt; bad flags and run folders are named, rc 2, before any work."""
+    """The gap of one evaluation (table.largest_zero_shot_gap, which bench/zero_shot_seeds.py
+    and ranking_summary share) is the largest printer SR minus an unseen paper's at the same
+    tilt; the script names bad flags and run folders, rc 2, before any work."""
+    from flipbot_jax.table import largest_zero_shot_gap
+
     script = _bench("zero_shot_seeds")
     sr = {("printer", 0.0): 100.0, ("printer", 60.0): 90.0, ("coated", 0.0): 95.0,
           ("coated", 60.0): 70.0, ("plastic", 0.0): 85.0}
-    assert script.largest_gap(sr) == dict(points=20.0, paper="coated", tilt=60.0)
-    with pytest.raises(ValueError, match="printer"):
-        script.largest_gap({("coated", 0.0): 90.0})
+    assert largest_zero_shot_gap(sr) == dict(points=20.0, paper="coated", tilt=60.0)
+    assert largest_zero_shot_gap({("coated", 0.0): 90.0}) is None
+    assert script.main(["runs/none", "--paper", "printer"]) == 2
+    assert "other than printer" in capsys.readouterr().err
     assert script.main(["runs/none", "--eval-seeds", "0"]) == 2
     assert "--eval-seeds" in capsys.readouterr().err
     assert script.main(["/nonexistent/run"]) == 2

@@ -69,6 +69,8 @@ def parse_args(argv=None):
                     help="with --table: comma-separated pages, each scene at each (a screen "
                          "of every action over whole books' states)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
+    ap.add_argument("--warp-determinism", default="all", choices=("all", "order", "none"),
+                    help="Warp's determinism guarantees kept (flipbot_jax.sim.WARP_DETERMINISM)")
     ap.add_argument("--contact-check", action="store_true",
                     help="C MuJoCo: also step each action one step at a time and count, per "
                          "outcome, the attempts in which two sheets' capsules crossed "
@@ -244,7 +246,8 @@ def one_landscape(args, scenario, paper, tilt):
 
     grid, values = grid_actions(args)
     sim_cfg = dataclasses.replace(make_sim_config(args), impl=args.impl,
-                                  warp_max_batch=len(values) * args.repeats)
+                                  warp_max_batch=len(values) * args.repeats,
+                                  warp_determinism=args.warp_determinism)
     scene = nominal_scene(scenario, load_paper(paper), tilt, page=args.page)
     actions_si = grid.physical(values)
     result = {"scenario": scenario, "paper": paper, "tilt": tilt, "page": args.page,
@@ -323,6 +326,7 @@ def solver_settings(args) -> dict:
             "mjx_solver": g.solver, "c_solver": args.c_solver,
             "mjx_iterations": g.solver_iterations, "mjx_ls_iterations": g.ls_iterations,
             "mjx_impl": args.impl,
+            "warp_determinism": args.warp_determinism,
             "c_iterations": args.c_iterations, "c_ls_iterations": args.c_ls_iterations,
             "timestep_s": g.timestep_s}
 

@@ -31,6 +31,8 @@ def main(argv=None):
     ap.add_argument("--skip-c", action="store_true")
     ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
+    ap.add_argument("--warp-determinism", default="all", choices=("all", "order", "none"),
+                    help="Warp's determinism guarantees kept (flipbot_jax.sim.WARP_DETERMINISM)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -45,7 +47,8 @@ def main(argv=None):
 
     sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
                                                                 args.ls_iterations)
-    sim_cfg = dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=args.batch)
+    sim_cfg = dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=args.batch,
+                                  warp_determinism=args.warp_determinism)
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),
                                tilts_deg=(0.0, 30.0, 60.0))
@@ -80,6 +83,7 @@ def main(argv=None):
         "ls_iterations": sim_cfg.geometry.ls_iterations,
         "physics_variant": args.physics_variant,
         "impl": args.impl,
+        "warp_determinism": args.warp_determinism,
         "physics_steps_per_attempt": steps_per_attempt,
         "attempts_per_s": attempts / wall,
         "physics_steps_per_s": attempts * steps_per_attempt / wall,

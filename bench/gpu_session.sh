@@ -6,7 +6,11 @@
 #                                            # landscape_60 landscape_capsules throughput_capsules
 #                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
-#                                            # (MuJoCo Warp: needs warp-lang)
+#                                            # warp_scaling_order warp_scaling_none warp_landscape_order
+#                                            # warp_throughput_16k_none warp_throughput_32k_none warp_throughput_32k_order
+#                                            # (Warp with fewer determinism guarantees)
+#                                            # (MuJoCo Warp: needs warp-lang; its jobs run without JAX's preallocation,
+#                                            # since Warp allocates its own GPU memory beside JAX's pool)
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads), each book or box as $SEGMENTS page ranges
 # side by side (default 6).
@@ -24,10 +28,13 @@ run() {   # name, time limit (s), command...
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
 have_warp=   # asked once, at the first Warp job (warp-lang: bench/warp_pieces.sh)
+prealloc=${XLA_PYTHON_CLIENT_PREALLOCATE:-true}
 for job in "$@"; do
+  export XLA_PYTHON_CLIENT_PREALLOCATE=$prealloc
   if [[ $job == warp_* ]]; then
     [[ -n $have_warp ]] || { python3 -c "import warp" 2>/dev/null && have_warp=yes || have_warp=no; }
     [[ $have_warp == yes ]] || { echo "== $job skipped: warp-lang is not installed on this machine" >> "$log"; continue; }
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
   fi
   case $job in
   train) run train_gpu 280 bench/train_speed.py --json --preset gpu --set iterations=10 --no-eval \
@@ -69,6 +76,14 @@ for job in "$@"; do
   warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
   warp_scaling_large) run warp_scaling_large 240 bench/physics_scaling.py --json --batches 32768,65536 --repeats 2 --impl warp ;;
   warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json ;;
+  warp_scaling_order|warp_scaling_none) run $job 200 bench/physics_scaling.py --json --batches 4096,16384 \
+           --repeats 1 --impl warp --warp-determinism ${job#warp_scaling_} ;;
+  warp_landscape_order) run warp_landscape_order 200 bench/action_landscape.py --physics both --closed-only \
+           --repeats 2 --impl warp --warp-determinism order --json ;;
+  warp_throughput_16k_none) run warp_throughput_16k_none 240 bench/env_throughput.py --json --batch 16384 \
+           --iters 2 --impl warp --warp-determinism none ;;
+  warp_throughput_32k_none|warp_throughput_32k_order) run $job 280 bench/env_throughput.py --json \
+           --batch 32768 --iters 2 --impl warp --warp-determinism ${job#warp_throughput_32k_} --skip-c ;;
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
   jax_scaling_thin) run jax_scaling_thin 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
            --physics-variant thin_capsules ;;   # the stack before the beds, side by side

@@ -33,6 +33,8 @@ def main(argv=None):
     ap.add_argument("--ls-iterations", type=int, default=None, help="line-search steps")
     ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
+    ap.add_argument("--warp-determinism", default="all", choices=("all", "order", "none"),
+                    help="Warp's determinism guarantees kept (flipbot_jax.sim.WARP_DETERMINISM)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     batches = int_list(args.batches, "--batches", 1)
@@ -54,7 +56,8 @@ def main(argv=None):
     for batch in batches:
         # Warp's contact buffers are sized for the batch (warp_max_batch): one env per batch
         env = PaperStackEnv(EnvConfig(sim=dataclasses.replace(
-            sim_cfg, impl=args.impl, warp_max_batch=batch), scenes=scenes))
+            sim_cfg, impl=args.impl, warp_max_batch=batch,
+            warp_determinism=args.warp_determinism), scenes=scenes))
         measure(env, batch, n_steps, args)
 
 
@@ -96,6 +99,7 @@ def measure(env, batch, n_steps, args):
            "solver_iterations": env.cfg.sim.geometry.solver_iterations,
            "ls_iterations": env.cfg.sim.geometry.ls_iterations,
            "physics_variant": args.physics_variant, "impl": args.impl,
+           "warp_determinism": args.warp_determinism,
            "xla_flags": os.environ.get("XLA_FLAGS", "")}
     print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
 

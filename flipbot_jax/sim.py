@@ -38,6 +38,11 @@ class SimConfig:
     warp_max_batch: int = 4096
     warp_contacts_per_env: int = 128   # the default model peaks at about 85
     warp_constraints_per_env: int = 640
+    # which of Warp's determinism guarantees hold (WARP_DETERMINISM): "all" (the default: the
+    # issue asks identical inputs to give identical outcomes), "order" (stable contact order
+    # and canonical constraint rows, atomic sums in any order) or "none" (Warp's fastest);
+    # the last two exist to measure what determinism costs (BENCHMARKS.md)
+    warp_determinism: str = "all"
 
     def __post_init__(self):
         if self.impl not in IMPLS:
@@ -46,6 +51,9 @@ class SimConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"sim field '{name}' must be a positive integer, got {v!r}")
+        if self.warp_determinism not in WARP_DETERMINISM:
+            raise ValueError(f"sim field 'warp_determinism' must be one of "
+                             f"{tuple(WARP_DETERMINISM)}, got {self.warp_determinism!r}")
 
     def with_solver(self, iterations: int | None = None, ls_iterations: int | None = None,
                     solver: str | None = None) -> "SimConfig":
@@ -62,6 +70,9 @@ class SimConfig:
 
 PHYSICS_VARIANTS = ("default", "capsule_contacts", "ft_contact", "thin_capsules", "coulomb", "cg")
 IMPLS = ("jax", "warp")
+# Warp's determinism guarantees kept by each setting of SimConfig.warp_determinism
+WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
+                    "order": ("CONTACTS", "CONSTRAINT"), "none": ()}
 
 
 def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:
@@ -125,11 +136,12 @@ def physics_variant(name: str) -> SimConfig:
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 
-def _warp_model(mj_model: mujoco.MjModel) -> mjx.Model:
+def _warp_model(mj_model: mujoco.MjModel, determinism: str = "all") -> mjx.Model:
     """The MuJoCo Warp model, warning on contact and constraint overflow only (the JAX
-    pipeline stops at its iteration counts silently too), in Warp's deterministic mode (stable
-    contact order, canonical constraint rows, order-invariant atomic sums): without it, Warp's
-    GPU kernels gave identical inputs of one batch different outcomes (BENCHMARKS.md)."""
+    pipeline stops at its iteration counts silently too), by default in Warp's deterministic
+    mode (stable contact order, canonical constraint rows, order-invariant atomic sums):
+    without it, Warp's GPU kernels gave identical inputs of one batch different outcomes
+    (BENCHMARKS.md). `determinism` names the guarantees kept (WARP_DETERMINISM)."""
     try:
         import warp  # noqa: F401
     except ImportError as e:
@@ -142,7 +154,11 @@ def _warp_model(mj_model: mujoco.MjModel) -> mjx.Model:
     opt = m.opt
     return m.replace(opt=opt.replace(_impl=opt._impl.replace(
         warn_overflow=opt._impl.warn_overflow & ~quiet,
-        deterministic=int(DeterminismType.ALL))))
+        deterministic=sum(int(DeterminismType[g]) for g in WARP_DETERMINISM[determinism]))))
+
+
+# rays cast side by side in the depth crop (a divisor of its 3,600 keeps every chunk full)
+RAY_CHUNK = 360
 
 
 class Simulator:
@@ -152,8 +168,8 @@ class Simulator:
         self.cfg = cfg
         self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
         self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
-        self.base_model = (_warp_model(self.mj_model) if cfg.impl == "warp"
-                           else mjx.put_model(self.mj_model, impl="jax"))
+        self.base_model = (_warp_model(self.mj_model, cfg.warp_determinism)
+                           if cfg.impl == "warp" else mjx.put_model(self.mj_model, impl="jax"))
         # geoms welded to the world: MuJoCo Warp places them once, in make_data, and never
         # again, so initial_data places them from the scene's geom_pos (table, box wall)
         static = self.mj_model.body_weldid[self.mj_model.geom_bodyid] == 0
@@ -211,10 +227,14 @@ class Simulator:
         return rest_x - xpos[self.sheet_bodies[:, -1], 0]
 
     def depth_image(self, m: mjx.Model, d: mjx.Data) -> jax.Array:
-        """(res, res) z-depth in metres of the crop around the corner."""
+        """(res, res) z-depth in metres of the crop around the corner.
+
+        The rays are cast RAY_CHUNK at a time: mjx.ray moves each ray into the frame of
+        every geom, so casting all 3,600 at once held 2.85 MB per environment, and 32,768
+        environments asked a GPU for 87 GiB (BENCHMARKS.md)."""
         cast = lambda v: mjx.ray(m, d, jnp.asarray(self.ray_origin), v, depth_lib.GEOMGROUP)[0]
         with jax.named_scope("depth_raycast"):
-            dist = jax.vmap(cast)(jnp.asarray(self.ray_dirs))
+            dist = jax.lax.map(cast, jnp.asarray(self.ray_dirs), batch_size=RAY_CHUNK)
         return depth_lib.depth_from_distance(dist, jnp.asarray(self.ray_dirs), self.cfg.camera,
                                              jnp)
 

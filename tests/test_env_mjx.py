@@ -131,3 +131,29 @@ def test_mjx_env_state_checkpoint_roundtrip(env, compiled, tmp_path):
     assert counters["iteration"] == 1
     for a, b in zip(jax.tree.leaves(s), jax.tree.leaves(restored)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_depth_cast_in_chunks_equals_every_ray_at_once(env):
+    """The depth crop casts its rays RAY_CHUNK at a time to bound memory at large batches; its
+    pixels must be those of casting all rays side by side, each in its place."""
+    from mujoco import mjx
+
+    from flipbot_jax import depth as depth_lib
+    from flipbot_jax.sim import RAY_CHUNK
+
+    sim = env.sim
+    assert len(sim.ray_dirs) % RAY_CHUNK == 0 and len(sim.ray_dirs) > RAY_CHUNK
+
+    def both(p):
+        m = sim.scene_model(p)
+        d = mjx.forward(m, sim.initial_data(m, p))
+        cast = lambda v: mjx.ray(m, d, jnp.asarray(sim.ray_origin), v, depth_lib.GEOMGROUP)[0]
+        dirs = jnp.asarray(sim.ray_dirs)
+        at_once = depth_lib.depth_from_distance(jax.vmap(cast)(dirs), dirs, sim.cfg.camera, jnp)
+        return sim.depth_image(m, d), at_once
+
+    chunked, at_once = jax.jit(jax.vmap(both))(fixed_scenes([("book", "printer", 30.0),
+                                                             ("box", "coated", 60.0)]))
+    chunked, at_once = np.asarray(chunked), np.asarray(at_once)
+    assert np.ptp(at_once) > 1e-3          # the crop sees an edge, not one flat value
+    np.testing.assert_array_equal(chunked, at_once)

@@ -134,7 +134,8 @@ def test_bad_geometry_and_motion_named():
                                        ({"warp_max_batch": 0}, "warp_max_batch"),
                                        ({"warp_contacts_per_env": 2.5}, "warp_contacts_per_env"),
                                        ({"warp_constraints_per_env": True},
-                                        "warp_constraints_per_env")])
+                                        "warp_constraints_per_env"),
+                                       ({"warp_determinism": "atomics"}, "warp_determinism")])
 def test_bad_simulator_implementation_named(kw, field):
     from flipbot_jax.sim import SimConfig
 

@@ -44,3 +44,9 @@ def test_warp_model_runs_in_warps_deterministic_mode():
 
     sim = Simulator(SimConfig(impl="warp", warp_max_batch=1))
     assert sim.base_model.opt._impl.deterministic == int(DeterminismType.ALL)
+    # the settings that measure what determinism costs keep fewer guarantees
+    order = Simulator(SimConfig(impl="warp", warp_max_batch=1, warp_determinism="order"))
+    assert order.base_model.opt._impl.deterministic == (int(DeterminismType.CONTACTS)
+                                                        | int(DeterminismType.CONSTRAINT))
+    none = Simulator(SimConfig(impl="warp", warp_max_batch=1, warp_determinism="none"))
+    assert none.base_model.opt._impl.deterministic == 0

@@ -6,7 +6,7 @@
 #                                            # landscape_60 landscape_capsules throughput_capsules
 #                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
-#                                            # warp_scaling_order warp_scaling_none warp_landscape_order
+#                                            # warp_scaling_order warp_scaling_none warp_landscape_order warp_landscape_none
 #                                            # warp_throughput_16k_none warp_throughput_32k_none warp_throughput_32k_order
 #                                            # (Warp with fewer determinism guarantees)
 #                                            # (MuJoCo Warp: needs warp-lang; its jobs run without JAX's preallocation,
@@ -78,8 +78,8 @@ for job in "$@"; do
   warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json ;;
   warp_scaling_order|warp_scaling_none) run $job 200 bench/physics_scaling.py --json --batches 4096,16384 \
            --repeats 1 --impl warp --warp-determinism ${job#warp_scaling_} ;;
-  warp_landscape_order) run warp_landscape_order 200 bench/action_landscape.py --physics both --closed-only \
-           --repeats 2 --impl warp --warp-determinism order --json ;;
+  warp_landscape_order|warp_landscape_none) run $job 200 bench/action_landscape.py --physics both \
+           --closed-only --repeats 2 --impl warp --warp-determinism ${job#warp_landscape_} --json ;;
   warp_throughput_16k_none) run warp_throughput_16k_none 240 bench/env_throughput.py --json --batch 16384 \
            --iters 2 --impl warp --warp-determinism none ;;
   warp_throughput_32k_none|warp_throughput_32k_order) run $job 280 bench/env_throughput.py --json \

@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from arglists import int_list  # noqa: E402
+from arglists import add_impl_flags, impl_config, int_list  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -68,9 +68,7 @@ def parse_args(argv=None):
     ap.add_argument("--pages", default=None,
                     help="with --table: comma-separated pages, each scene at each (a screen "
                          "of every action over whole books' states)")
-    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
-    ap.add_argument("--warp-determinism", default="all", choices=("all", "order", "none"),
-                    help="Warp's determinism guarantees kept (flipbot_jax.sim.WARP_DETERMINISM)")
+    add_impl_flags(ap)
     ap.add_argument("--contact-check", action="store_true",
                     help="C MuJoCo: also step each action one step at a time and count, per "
                          "outcome, the attempts in which two sheets' capsules crossed "
@@ -239,15 +237,11 @@ def best_action(values, moved):
 
 
 def one_landscape(args, scenario, paper, tilt):
-    import dataclasses
-
     from flipbot_jax.papers import load_paper
     from flipbot_jax.scene import nominal_scene
 
     grid, values = grid_actions(args)
-    sim_cfg = dataclasses.replace(make_sim_config(args), impl=args.impl,
-                                  warp_max_batch=len(values) * args.repeats,
-                                  warp_determinism=args.warp_determinism)
+    sim_cfg = impl_config(make_sim_config(args), args, len(values) * args.repeats)
     scene = nominal_scene(scenario, load_paper(paper), tilt, page=args.page)
     actions_si = grid.physical(values)
     result = {"scenario": scenario, "paper": paper, "tilt": tilt, "page": args.page,

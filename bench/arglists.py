@@ -1,6 +1,9 @@
-"""Comma-separated integer lists on the benchmarks' command lines."""
+"""Flags shared by the benchmarks' command lines: comma-separated integer lists, and the MJX
+implementation (JAX pipeline or MuJoCo Warp) a benchmark runs on."""
 
 from __future__ import annotations
+
+import dataclasses
 
 
 def int_list(text: str, flag: str, minimum: int) -> list[int]:
@@ -12,3 +15,17 @@ def int_list(text: str, flag: str, minimum: int) -> list[int]:
     if not values or min(values) < minimum:
         raise SystemExit(f"{flag} must list integers >= {minimum}, got {text!r}")
     return values
+
+
+def add_impl_flags(ap) -> None:
+    """--impl and --warp-determinism; SimConfig names a bad value (impl_config)."""
+    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
+    ap.add_argument("--warp-determinism", default="all",
+                    help="Warp's determinism guarantees kept: all, order or none "
+                         "(flipbot_jax.sim.WARP_DETERMINISM)")
+
+
+def impl_config(sim_cfg, args, max_batch: int):
+    """sim_cfg on the implementation the flags name, Warp's buffers sized for max_batch."""
+    return dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=max_batch,
+                               warp_determinism=args.warp_determinism)

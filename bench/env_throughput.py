@@ -9,7 +9,6 @@ c_mujoco_steps_per_s for the same MJCF in C MuJoCo on all CPU cores (`mujoco.rol
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -18,6 +17,9 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from arglists import add_impl_flags, impl_config  # noqa: E402
 
 
 def main(argv=None):
@@ -30,9 +32,7 @@ def main(argv=None):
     ap.add_argument("--c-batch", type=int, default=None, help="C MuJoCo attempts (default 8/core)")
     ap.add_argument("--skip-c", action="store_true")
     ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
-    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
-    ap.add_argument("--warp-determinism", default="all", choices=("all", "order", "none"),
-                    help="Warp's determinism guarantees kept (flipbot_jax.sim.WARP_DETERMINISM)")
+    add_impl_flags(ap)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -47,8 +47,7 @@ def main(argv=None):
 
     sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
                                                                 args.ls_iterations)
-    sim_cfg = dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=args.batch,
-                                  warp_determinism=args.warp_determinism)
+    sim_cfg = impl_config(sim_cfg, args, args.batch)
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),
                                tilts_deg=(0.0, 30.0, 60.0))

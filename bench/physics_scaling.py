@@ -20,7 +20,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from arglists import int_list  # noqa: E402
+from arglists import add_impl_flags, impl_config, int_list  # noqa: E402
 
 
 def main(argv=None):
@@ -32,14 +32,10 @@ def main(argv=None):
     ap.add_argument("--iterations", type=int, default=None, help="Newton iterations")
     ap.add_argument("--ls-iterations", type=int, default=None, help="line-search steps")
     ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
-    ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
-    ap.add_argument("--warp-determinism", default="all", choices=("all", "order", "none"),
-                    help="Warp's determinism guarantees kept (flipbot_jax.sim.WARP_DETERMINISM)")
+    add_impl_flags(ap)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     batches = int_list(args.batches, "--batches", 1)
-
-    import dataclasses
 
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import physics_variant
@@ -55,9 +51,7 @@ def main(argv=None):
         raise SystemExit(f"--steps must be in [1, {attempt_steps}] (one attempt)")
     for batch in batches:
         # Warp's contact buffers are sized for the batch (warp_max_batch): one env per batch
-        env = PaperStackEnv(EnvConfig(sim=dataclasses.replace(
-            sim_cfg, impl=args.impl, warp_max_batch=batch,
-            warp_determinism=args.warp_determinism), scenes=scenes))
+        env = PaperStackEnv(EnvConfig(sim=impl_config(sim_cfg, args, batch), scenes=scenes))
         measure(env, batch, n_steps, args)
 
 

@@ -136,7 +136,7 @@ def physics_variant(name: str) -> SimConfig:
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 
-def _warp_model(mj_model: mujoco.MjModel, determinism: str = "all") -> mjx.Model:
+def _warp_model(mj_model: mujoco.MjModel, determinism: str) -> mjx.Model:
     """The MuJoCo Warp model, warning on contact and constraint overflow only (the JAX
     pipeline stops at its iteration counts silently too), by default in Warp's deterministic
     mode (stable contact order, canonical constraint rows, order-invariant atomic sums):

@@ -8,6 +8,7 @@
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # warp_scaling_order warp_scaling_none warp_landscape_order warp_landscape_none
 #                                            # warp_throughput_16k_none warp_throughput_32k_none warp_throughput_32k_order
+#                                            # warp_throughput_65k_none warp_breakdown_32k_none
 #                                            # (Warp with fewer determinism guarantees)
 #                                            # (MuJoCo Warp: needs warp-lang; its jobs run without JAX's preallocation,
 #                                            # since Warp allocates its own GPU memory beside JAX's pool)
@@ -82,8 +83,12 @@ for job in "$@"; do
            --closed-only --repeats 2 --impl warp --warp-determinism ${job#warp_landscape_} --json ;;
   warp_throughput_16k_none) run warp_throughput_16k_none 240 bench/env_throughput.py --json --batch 16384 \
            --iters 2 --impl warp --warp-determinism none ;;
-  warp_throughput_32k_none|warp_throughput_32k_order) run $job 280 bench/env_throughput.py --json \
+  warp_throughput_32k_none|warp_throughput_32k_order) run $job 400 bench/env_throughput.py --json \
            --batch 32768 --iters 2 --impl warp --warp-determinism ${job#warp_throughput_32k_} --skip-c ;;
+  warp_throughput_65k_none) run $job 300 bench/env_throughput.py --json --batch 65536 --iters 1 \
+           --impl warp --warp-determinism none --skip-c ;;
+  warp_breakdown_32k_none) run $job 400 bench/env_breakdown.py --json --batch 32768 --impl warp \
+           --warp-determinism none --parts depth,attempt,swipe,physics,step ;;   # where a step's time goes
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
   jax_scaling_thin) run jax_scaling_thin 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
            --physics-variant thin_capsules ;;   # the stack before the beds, side by side

@@ -84,6 +84,19 @@ def test_diverged_env_is_caught_and_reset(env, compiled):
     assert np.isfinite(np.asarray(nxt.swipe.data.qpos)).all()
 
 
+def test_state_that_diverges_during_the_attempt_is_caught(env, compiled):
+    """A post-swipe state that is finite but whose attempt goes non-finite (here: the pose the
+    attempt starts from is NaN, so its controls are) is diverged, never rewarded, counted."""
+    reset_to, step, _ = compiled
+    s = reset_to(fixed_scenes([("book", "printer", 0.0)] * 4), jax.random.PRNGKey(2))
+    assert np.isfinite(np.asarray(s.swipe.data.qvel)).all() and not s.swipe.diverged.any()
+    s = s.replace(swipe=s.swipe.replace(end_pose=s.swipe.end_pose.at[0].set(jnp.nan)))
+    nxt, info = step(s, jnp.zeros((4, 4)).at[:, 3].set(1.0))
+    assert bool(info.diverged[0]) and int(info.mode[0]) == 4 and float(info.reward[0]) == 0.0
+    assert not bool(info.diverged[1:].any())
+    assert int(nxt.diverged[0]) == 1 and np.isfinite(np.asarray(nxt.swipe.data.qpos)).all()
+
+
 def test_mjx_matches_c_mujoco_on_the_swipe(env, compiled):
     """The same MJCF, scenes and swipe (settle, look, touch, rub, sense: 90 steps) in MJX
     (float32) and in C MuJoCo (float64), each planning its touch from its own depth crop:

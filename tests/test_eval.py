@@ -410,3 +410,13 @@ def test_zero_shot_seeds_takes_the_largest_printer_gap_at_one_tilt_and_names_bad
     assert "--eval-seeds" in capsys.readouterr().err
     assert script.main(["/nonexistent/run"]) == 2
     assert "zero_shot_seeds.py: error" in capsys.readouterr().err
+
+
+def test_env_breakdown_names_what_is_wrong_with_its_arguments():
+    """bench/env_breakdown.py refuses an unknown part or a batch below one before it builds
+    anything."""
+    script = _bench("env_breakdown")
+    with pytest.raises(SystemExit, match=r"--parts: unknown \['swipes'\]"):
+        script.main(["--parts", "swipe,swipes"])
+    with pytest.raises(SystemExit, match="--batch and --repeats must be positive"):
+        script.main(["--batch", "0"])

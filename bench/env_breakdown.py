@@ -1,0 +1,117 @@
+"""Where the time of one batched environment step goes: its parts compiled and timed apart.
+
+    python bench/env_breakdown.py --json [--batch 4096] [--parts depth,swipe,attempt,physics,step]
+
+At one batch size, each part is its own jitted program over the batch, timed after a warm call:
+  depth    the depth crop's ray cast alone, on the post-swipe states;
+  swipe    settle, look (the ray cast), touch, rub, sense: the scan of a reset;
+  attempt  move, push, close, hold from the post-swipe states, and the count;
+  physics  the same number of physics steps as swipe + attempt, one scan, no ray cast
+           (what bench/physics_scaling.py times);
+  step     the whole environment step, attempt then the next swipe (bench/env_throughput.py).
+Prints one JSON line per part as it finishes (device, batch, part, seconds per call, physics
+steps per call and per second), so that a run cut short keeps what it measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from arglists import add_impl_flags, impl_config  # noqa: E402
+
+PARTS = ("depth", "swipe", "attempt", "physics", "step")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--batch", type=int, default=4096)
+    ap.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated, of {PARTS}")
+    ap.add_argument("--repeats", type=int, default=1, help="timed calls after the warm one")
+    add_impl_flags(ap)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    parts = [p for p in args.parts.split(",") if p]
+    unknown = [p for p in parts if p not in PARTS]
+    if unknown or not parts:
+        raise SystemExit(f"--parts: unknown {unknown or 'empty list'}; expected some of {PARTS}")
+    if args.batch < 1 or args.repeats < 1:
+        raise SystemExit("--batch and --repeats must be positive")
+
+    import jax
+    import jax.numpy as jnp
+
+    from flipbot_jax import schedule
+    from flipbot_jax.attempt import attempt
+    from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
+    from flipbot_jax.sim import SimConfig
+
+    scenes = SceneDistribution(scenarios=("book", "box", "single"),
+                               papers=("printer", "coated", "plastic"),
+                               tilts_deg=(0.0, 30.0, 60.0))
+    sim_cfg = impl_config(SimConfig(), args, args.batch)
+    env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
+    sim, motion, grid = env.sim, sim_cfg.motion, env.cfg.grid
+    swipe_steps = motion.settle_steps + motion.swipe_steps
+
+    state = jax.block_until_ready(jax.jit(lambda k: env.batch_reset(k, args.batch))(
+        jax.random.PRNGKey(0)))
+    actions = jax.random.uniform(jax.random.PRNGKey(1), (args.batch, 4), minval=-1, maxval=1)
+
+    def depth(s):
+        return jax.vmap(lambda sc, sw: sim.depth_image(sim.scene_model(sc), sw.data))(
+            s.scene, s.swipe)
+
+    def swipe(s):
+        return jax.vmap(env.reset_to)(s.scene, jax.random.split(jax.random.PRNGKey(3),
+                                                                args.batch))
+
+    def attempts(s, a):
+        def one(sc, sw, act):
+            act = grid.physical(grid.snap(act, jnp), jnp)
+            return attempt(sim, sim.scene_model(sc), sw.data, sc, sw.end_pose, act,
+                           sw.diverged)
+        return jax.vmap(one)(s.scene, s.swipe, a)
+
+    def physics(s, a):
+        def one(sc, act):
+            m = sim.scene_model(sc)
+            act = grid.physical(grid.snap(act, jnp), jnp)
+            ctrls = schedule.whole_attempt_controls(
+                sim.mapper.surface_height(sc, jnp), sim_cfg.geometry.pad_radius_m,
+                sc.pad_offset_m, act, motion, jnp)
+            d, _, drag = sim.rollout(m, sim.initial_data(m, sc), ctrls)
+            return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
+        return jax.vmap(one)(s.scene, a)
+
+    programs = {"depth": (depth, (state,), 0),
+                "swipe": (swipe, (state,), swipe_steps),
+                "attempt": (attempts, (state, actions), motion.act_steps),
+                "physics": (physics, (state, actions), motion.attempt_steps),
+                "step": (env.batch_step, (state, actions), motion.attempt_steps)}
+    for part in parts:
+        fn, fn_args, steps = programs[part]
+        t0 = time.time()
+        compiled = jax.jit(fn).lower(*fn_args).compile()
+        compile_s = time.time() - t0
+        jax.block_until_ready(compiled(*fn_args))   # warm
+        t0 = time.time()
+        for _ in range(args.repeats):
+            out = compiled(*fn_args)
+        jax.block_until_ready(out)
+        call_s = (time.time() - t0) / args.repeats
+        row = {"device": str(jax.devices()[0].device_kind), "batch": args.batch, "part": part,
+               "impl": args.impl, "warp_determinism": args.warp_determinism,
+               "call_s": call_s, "compile_s": compile_s, "physics_steps": steps,
+               "physics_steps_per_s": args.batch * steps / call_s if steps else None}
+        print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -47,10 +47,10 @@ def main(argv=None):
     import jax
     import jax.numpy as jnp
 
-    from flipbot_jax import schedule
     from flipbot_jax.attempt import attempt
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
+    from physics_scaling import whole_attempt_physics
 
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),
@@ -58,7 +58,6 @@ def main(argv=None):
     sim_cfg = impl_config(SimConfig(), args, args.batch)
     env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
     sim, motion, grid = env.sim, sim_cfg.motion, env.cfg.grid
-    swipe_steps = motion.settle_steps + motion.swipe_steps
 
     state = jax.block_until_ready(jax.jit(lambda k: env.batch_reset(k, args.batch))(
         jax.random.PRNGKey(0)))
@@ -69,8 +68,7 @@ def main(argv=None):
             s.scene, s.swipe)
 
     def swipe(s):
-        return jax.vmap(env.reset_to)(s.scene, jax.random.split(jax.random.PRNGKey(3),
-                                                                args.batch))
+        return env.batch_reset_to(s.scene, jax.random.PRNGKey(3))
 
     def attempts(s, a):
         def one(sc, sw, act):
@@ -80,18 +78,11 @@ def main(argv=None):
         return jax.vmap(one)(s.scene, s.swipe, a)
 
     def physics(s, a):
-        def one(sc, act):
-            m = sim.scene_model(sc)
-            act = grid.physical(grid.snap(act, jnp), jnp)
-            ctrls = schedule.whole_attempt_controls(
-                sim.mapper.surface_height(sc, jnp), sim_cfg.geometry.pad_radius_m,
-                sc.pad_offset_m, act, motion, jnp)
-            d, _, drag = sim.rollout(m, sim.initial_data(m, sc), ctrls)
-            return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
-        return jax.vmap(one)(s.scene, a)
+        n = motion.attempt_steps
+        return jax.vmap(lambda sc, ai: whole_attempt_physics(env, sc, ai, n))(s.scene, a)
 
     programs = {"depth": (depth, (state,), 0),
-                "swipe": (swipe, (state,), swipe_steps),
+                "swipe": (swipe, (state,), motion.settle_steps + motion.swipe_steps),
                 "attempt": (attempts, (state, actions), motion.act_steps),
                 "physics": (physics, (state, actions), motion.attempt_steps),
                 "step": (env.batch_step, (state, actions), motion.attempt_steps)}

@@ -55,27 +55,31 @@ def main(argv=None):
         measure(env, batch, n_steps, args)
 
 
-def measure(env, batch, n_steps, args):
-    """Compile and time `args.repeats` batched rollouts of `n_steps`; print one JSON row."""
-    import jax
+def whole_attempt_physics(env, p, action, n_steps: int):
+    """The first n_steps physics steps of an attempt's controls (settle, swipe to the surface
+    the model knows, the action in [-1, 1]^4) from scene p at rest, no ray cast; returns a
+    scalar of the final state, so that nothing is left out of the program."""
     import jax.numpy as jnp
 
     from flipbot_jax import schedule
 
-    sim, motion = env.sim, env.cfg.sim.motion
+    sim, grid = env.sim, env.cfg.grid
+    m = sim.scene_model(p)
+    ctrls = schedule.whole_attempt_controls(
+        sim.mapper.surface_height(p, jnp), env.cfg.sim.geometry.pad_radius_m, p.pad_offset_m,
+        grid.physical(grid.snap(action, jnp), jnp), env.cfg.sim.motion, jnp)[:n_steps]
+    d, _, drag = sim.rollout(m, sim.initial_data(m, p), ctrls)
+    return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
+
+
+def measure(env, batch, n_steps, args):
+    """Compile and time `args.repeats` batched rollouts of `n_steps`; print one JSON row."""
+    import jax
 
     def one(key):
         k_scene, k_act = jax.random.split(key)
-        p = env.sample_scene(k_scene)
-        m = sim.scene_model(p)
-        d = sim.initial_data(m, p)
-        action = env.cfg.grid.physical(
-            env.cfg.grid.snap(jax.random.uniform(k_act, (4,), minval=-1, maxval=1), jnp), jnp)
-        ctrls = schedule.whole_attempt_controls(
-            sim.mapper.surface_height(p, jnp), env.cfg.sim.geometry.pad_radius_m,
-            p.pad_offset_m, action, motion, jnp)[:n_steps]
-        d, _, drag = sim.rollout(m, d, ctrls)
-        return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
+        action = jax.random.uniform(k_act, (4,), minval=-1, maxval=1)
+        return whole_attempt_physics(env, env.sample_scene(k_scene), action, n_steps)
 
     run = jax.jit(lambda key, n: jax.vmap(one)(jax.random.split(key, n)), static_argnums=1)
     t0 = time.time()

@@ -19,6 +19,5 @@ def attempt(sim: Simulator, m: mjx.Model, d: mjx.Data, p: SceneParams, end_pose:
     d_end, _, drag = sim.rollout(m, d, ctrls)
     # a state that went non-finite or exploded during the attempt is caught at its end, as
     # C MuJoCo's attempt does (cmujoco.py); the start is checked too, for the swipe's state
-    diverged = (sim.diverged(d) | sim.diverged(d_end) | ~jnp.isfinite(drag).all()
-                | swipe_diverged)
+    diverged = sim.diverged(d) | sim.diverged(d_end) | swipe_diverged
     return sim.outcome(drag, action_si[3], diverged, sim.mapper.present_sheets(p, jnp))

@@ -18,14 +18,23 @@ def int_list(text: str, flag: str, minimum: int) -> list[int]:
 
 
 def add_impl_flags(ap) -> None:
-    """--impl and --warp-determinism; SimConfig names a bad value (impl_config)."""
+    """--impl, --warp-determinism, --warp-graph-mode and --warp-graph-cache; SimConfig names
+    a bad value (impl_config)."""
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--warp-determinism", default="all",
                     help="Warp's determinism guarantees kept: all, order or none "
                          "(flipbot_jax.sim.WARP_DETERMINISM)")
+    ap.add_argument("--warp-graph-mode", default="default",
+                    help="how Warp's CUDA graphs are captured: default, warp, warp_staged, "
+                         "warp_staged_ex or none (flipbot_jax.sim.WARP_GRAPH_MODES)")
+    ap.add_argument("--warp-graph-cache", type=int, default=None,
+                    help="CUDA graphs Warp keeps per call site (default: "
+                         "flipbot_jax.sim.SimConfig.warp_graph_cache; Warp's own is 32)")
 
 
 def impl_config(sim_cfg, args, max_batch: int):
     """sim_cfg on the implementation the flags name, Warp's buffers sized for max_batch."""
+    graphs = {} if args.warp_graph_cache is None else {"warp_graph_cache": args.warp_graph_cache}
     return dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=max_batch,
-                               warp_determinism=args.warp_determinism)
+                               warp_determinism=args.warp_determinism,
+                               warp_graph_mode=args.warp_graph_mode, **graphs)

@@ -10,7 +10,11 @@ At one batch size, each part is its own jitted program over the batch, timed aft
            (what bench/physics_scaling.py times);
   step     the whole environment step, attempt then the next swipe (bench/env_throughput.py).
 Prints one JSON line per part as it finishes (device, batch, part, seconds per call, physics
-steps per call and per second), so that a run cut short keeps what it measured.
+steps per call and per second), so that a run cut short keeps what it measured. On Warp each
+line also counts the CUDA graphs Warp captured per timed call: in its default GPU mode Warp
+replays a captured graph only for the buffer addresses it was captured with, and capturing
+again re-records every launch of a step from Python; `--warp-graph-cache N` lets each Warp
+call site keep N graphs (default Warp's own 32; flipbot_jax.sim.SimConfig.warp_graph_cache).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from arglists import add_impl_flags, impl_config  # noqa: E402
+from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
 PARTS = ("depth", "swipe", "attempt", "physics", "step")
 
@@ -86,12 +91,14 @@ def main(argv=None):
                 "attempt": (attempts, (state, actions), motion.act_steps),
                 "physics": (physics, (state, actions), motion.attempt_steps),
                 "step": (env.batch_step, (state, actions), motion.attempt_steps)}
+    captures = count_warp_captures() if args.impl == "warp" else None
     for part in parts:
         fn, fn_args, steps = programs[part]
         t0 = time.time()
         compiled = jax.jit(fn).lower(*fn_args).compile()
         compile_s = time.time() - t0
         jax.block_until_ready(compiled(*fn_args))   # warm
+        captured_before = captures["n"] if captures else 0
         t0 = time.time()
         for _ in range(args.repeats):
             out = compiled(*fn_args)
@@ -99,6 +106,11 @@ def main(argv=None):
         call_s = (time.time() - t0) / args.repeats
         row = {"device": str(jax.devices()[0].device_kind), "batch": args.batch, "part": part,
                "impl": args.impl, "warp_determinism": args.warp_determinism,
+               "warp_graph_mode": sim_cfg.warp_graph_mode,
+               "warp_graph_cache": sim_cfg.warp_graph_cache,
+               "warp_graph_captures_per_call": (
+                   (captures["n"] - captured_before) / args.repeats if captures else None),
+               "warp_graphs_kept": warp_graphs_kept() if captures else None,
                "call_s": call_s, "compile_s": compile_s, "physics_steps": steps,
                "physics_steps_per_s": args.batch * steps / call_s if steps else None}
         print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)

@@ -3,7 +3,8 @@
     python bench/env_throughput.py --json [--batch 4096] [--iters 3] [--x64]
 
 Prints one JSON line: device, batch, physics_steps_per_s, attempts_per_s, compile_s, and
-c_mujoco_steps_per_s for the same MJCF in C MuJoCo on all CPU cores (`mujoco.rollout`).
+c_mujoco_steps_per_s for the same MJCF in C MuJoCo on all CPU cores (`mujoco.rollout`); on
+Warp also the CUDA graphs it captured per timed step (bench/warp_graphs.py).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from arglists import add_impl_flags, impl_config  # noqa: E402
+from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
 
 def main(argv=None):
@@ -65,6 +67,7 @@ def main(argv=None):
     compiled = step.lower(state, actions).compile()
     compile_s = time.time() - t0 + reset_s
     state, info = jax.block_until_ready(compiled(state, actions))  # warm
+    captures = count_warp_captures() if args.impl == "warp" else None
     t0 = time.time()
     diverged = 0
     for i in range(args.iters):
@@ -83,6 +86,11 @@ def main(argv=None):
         "physics_variant": args.physics_variant,
         "impl": args.impl,
         "warp_determinism": args.warp_determinism,
+        "warp_graph_mode": sim_cfg.warp_graph_mode,
+        "warp_graph_cache": sim_cfg.warp_graph_cache,
+        # CUDA graphs Warp captured per timed step (each records a physics step's launches)
+        "warp_graph_captures_per_step": captures["n"] / args.iters if captures else None,
+        "warp_graphs_kept": warp_graphs_kept() if captures else None,
         "physics_steps_per_attempt": steps_per_attempt,
         "attempts_per_s": attempts / wall,
         "physics_steps_per_s": attempts * steps_per_attempt / wall,

@@ -9,6 +9,8 @@
 #                                            # warp_scaling_order warp_scaling_none warp_landscape_order warp_landscape_none
 #                                            # warp_throughput_16k_none warp_throughput_32k_none warp_throughput_32k_order
 #                                            # warp_throughput_65k_none warp_breakdown_32k_none
+#                                            # warp_graphs_8k warp_graphs_throughput_8k (Warp's CUDA graphs:
+#                                            # captures per call, graphs kept, staged capture)
 #                                            # (Warp with fewer determinism guarantees)
 #                                            # (MuJoCo Warp: needs warp-lang; its jobs run without JAX's preallocation,
 #                                            # since Warp allocates its own GPU memory beside JAX's pool)
@@ -89,6 +91,14 @@ for job in "$@"; do
            --impl warp --warp-determinism none --skip-c ;;
   warp_breakdown_32k_none) run $job 400 bench/env_breakdown.py --json --batch 32768 --impl warp \
            --warp-determinism none --parts depth,attempt,swipe,physics,step ;;   # where a step's time goes
+  warp_graphs_8k)   # the swipe and the attempt apart: Warp's default, staged capture, 4,096 graphs kept
+         for v in "default" "warp_staged_ex" "warp_staged" "default --warp-graph-cache 4096"; do
+           set -- $v; run ${job}_$1${2:+_cache} 170 bench/env_breakdown.py --json --batch 8192 --impl warp \
+             --warp-determinism none --parts swipe,attempt --warp-graph-mode $v; done ;;
+  warp_graphs_throughput_8k)   # the whole environment, the same three ways, side by side
+         for v in "default" "warp_staged" "default --warp-graph-cache 4096"; do
+           set -- $v; run ${job}_$1${2:+_cache} 170 bench/env_throughput.py --json --batch 8192 --iters 2 \
+             --impl warp --warp-determinism none --skip-c --warp-graph-mode $v; done ;;
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
   jax_scaling_thin) run jax_scaling_thin 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
            --physics-variant thin_capsules ;;   # the stack before the beds, side by side

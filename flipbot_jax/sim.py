@@ -9,6 +9,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+from jax import monitoring
 import mujoco
 import numpy as np
 from mujoco import mjx
@@ -43,6 +44,15 @@ class SimConfig:
     # and canonical constraint rows, atomic sums in any order) or "none" (Warp's fastest);
     # the last two exist to measure what determinism costs (BENCHMARKS.md)
     warp_determinism: str = "all"
+    # how Warp's CUDA graphs are captured (WARP_GRAPH_MODES): "default" is MJX's choice for
+    # the device (on a GPU Warp captures a graph and replays it for the same buffer
+    # addresses); the staged modes copy through fixed buffers, so one graph serves any address
+    warp_graph_mode: str = "default"
+    # graphs Warp keeps per call site, each for the buffer addresses it was captured with
+    # (Warp's own 32): a scan's step can cycle through more address sets than that, and each
+    # miss records every launch of the step again from Python; more graphs hold more GPU
+    # memory, and keeping 4,096 ran a 16,384 batch out of memory (BENCHMARKS.md)
+    warp_graph_cache: int = 32   # at least Warp's own; the largest asked for holds process-wide
 
     def __post_init__(self):
         if self.impl not in IMPLS:
@@ -54,6 +64,13 @@ class SimConfig:
         if self.warp_determinism not in WARP_DETERMINISM:
             raise ValueError(f"sim field 'warp_determinism' must be one of "
                              f"{tuple(WARP_DETERMINISM)}, got {self.warp_determinism!r}")
+        v = self.warp_graph_cache
+        if not isinstance(v, int) or isinstance(v, bool) or v < WARP_OWN_GRAPH_CACHE:
+            raise ValueError(f"sim field 'warp_graph_cache' must be an integer >= "
+                             f"{WARP_OWN_GRAPH_CACHE} (Warp's own), got {v!r}")
+        if self.warp_graph_mode not in WARP_GRAPH_MODES:
+            raise ValueError(f"sim field 'warp_graph_mode' must be one of {WARP_GRAPH_MODES}, "
+                             f"got {self.warp_graph_mode!r}")
 
     def with_solver(self, iterations: int | None = None, ls_iterations: int | None = None,
                     solver: str | None = None) -> "SimConfig":
@@ -73,6 +90,10 @@ IMPLS = ("jax", "warp")
 # Warp's determinism guarantees kept by each setting of SimConfig.warp_determinism
 WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
                     "order": ("CONTACTS", "CONSTRAINT"), "none": ()}
+# CUDA graph capture of Warp's calls: MJX's default for the device, or a named
+# warp.JaxCallableGraphMode
+WARP_GRAPH_MODES = ("default", "warp", "warp_staged", "warp_staged_ex", "none")
+WARP_OWN_GRAPH_CACHE = 32   # graphs a Warp call site keeps unless told otherwise
 
 
 def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:
@@ -136,25 +157,64 @@ def physics_variant(name: str) -> SimConfig:
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 
-def _warp_model(mj_model: mujoco.MjModel, determinism: str) -> mjx.Model:
+def _warp_model(mj_model: mujoco.MjModel, determinism: str, graph_mode: str) -> mjx.Model:
     """The MuJoCo Warp model, warning on contact and constraint overflow only (the JAX
     pipeline stops at its iteration counts silently too), by default in Warp's deterministic
     mode (stable contact order, canonical constraint rows, order-invariant atomic sums):
     without it, Warp's GPU kernels gave identical inputs of one batch different outcomes
-    (BENCHMARKS.md). `determinism` names the guarantees kept (WARP_DETERMINISM)."""
+    (BENCHMARKS.md). `determinism` names the guarantees kept (WARP_DETERMINISM), `graph_mode`
+    how its CUDA graphs are captured (WARP_GRAPH_MODES)."""
     try:
-        import warp  # noqa: F401
+        import warp
     except ImportError as e:
         raise ImportError("sim field 'impl' is 'warp', which needs the warp-lang package: "
                           "pip install -e '.[warp]'") from e
     from mujoco.mjx.third_party.mujoco_warp import DeterminismType, OverflowType
 
-    m = mjx.put_model(mj_model, impl="warp")
+    mode = None if graph_mode == "default" else warp.JaxCallableGraphMode[graph_mode.upper()]
+    m = mjx.put_model(mj_model, impl="warp", graph_mode=mode)
     quiet = int(OverflowType.ITERATIONS) | int(OverflowType.LS_ITERATIONS)
     opt = m.opt
     return m.replace(opt=opt.replace(_impl=opt._impl.replace(
         warn_overflow=opt._impl.warn_overflow & ~quiet,
         deterministic=sum(int(DeterminismType[g]) for g in WARP_DETERMINISM[determinism]))))
+
+
+def keep_warp_graphs(limit: int) -> None:
+    """Let every Warp call site registered so far keep at least `limit` captured graphs.
+
+    Warp replays a captured CUDA graph only for the buffer addresses it was captured with
+    and keeps 32 per call site; a scan's step can cycle through more address sets than that,
+    and each miss records all the step's launches again from Python (BENCHMARKS.md). Call
+    sites are registered while a program is traced and batched (a scan's body is batched
+    after it was traced), so this runs after every program is lowered, before it first runs
+    (`_keep_warp_graphs_after_lowering`). Warp's registry is private; without it the step
+    still runs, at Warp's own limit."""
+    try:
+        from warp._src.jax.ffi import _FFI_CALLABLE_REGISTRY as registry
+    except ImportError:
+        return
+    for call_site in list(registry.values()):
+        kept = call_site.graph_cache_max
+        if kept is not None and kept < limit:
+            call_site.graph_cache_max = limit
+
+
+_GRAPHS_KEPT = {"limit": 0, "listening": False}
+_LOWERED_EVENT = "/jax/core/compile/jaxpr_to_mlir_module_duration"
+
+
+def _keep_warp_graphs_after_lowering(limit: int) -> None:
+    """From now on, after each program is lowered, its Warp call sites keep `limit` graphs
+    (the largest limit any simulator asked for)."""
+    _GRAPHS_KEPT["limit"] = max(_GRAPHS_KEPT["limit"], limit)
+    if not _GRAPHS_KEPT["listening"]:
+        def on_event(event, duration_s, **kwargs):
+            if event == _LOWERED_EVENT:
+                keep_warp_graphs(_GRAPHS_KEPT["limit"])
+
+        monitoring.register_event_duration_secs_listener(on_event)
+        _GRAPHS_KEPT["listening"] = True
 
 
 # rays cast side by side in the depth crop (a divisor of its 3,600 keeps every chunk full)
@@ -168,8 +228,10 @@ class Simulator:
         self.cfg = cfg
         self.mj_model = mujoco.MjModel.from_xml_string(mjcf.build_xml(cfg.geometry))
         self.mapper = SceneMapper(self.mj_model, cfg.geometry, cfg.physics)
-        self.base_model = (_warp_model(self.mj_model, cfg.warp_determinism)
+        self.base_model = (_warp_model(self.mj_model, cfg.warp_determinism, cfg.warp_graph_mode)
                            if cfg.impl == "warp" else mjx.put_model(self.mj_model, impl="jax"))
+        if cfg.impl == "warp" and cfg.warp_graph_cache > WARP_OWN_GRAPH_CACHE:
+            _keep_warp_graphs_after_lowering(cfg.warp_graph_cache)
         # geoms welded to the world: MuJoCo Warp places them once, in make_data, and never
         # again, so initial_data places them from the scene's geom_pos (table, box wall)
         static = self.mj_model.body_weldid[self.mj_model.geom_bodyid] == 0

@@ -135,7 +135,9 @@ def test_bad_geometry_and_motion_named():
                                        ({"warp_contacts_per_env": 2.5}, "warp_contacts_per_env"),
                                        ({"warp_constraints_per_env": True},
                                         "warp_constraints_per_env"),
-                                       ({"warp_determinism": "atomics"}, "warp_determinism")])
+                                       ({"warp_determinism": "atomics"}, "warp_determinism"),
+                                       ({"warp_graph_mode": "jax"}, "warp_graph_mode"),
+                                       ({"warp_graph_cache": 8}, "warp_graph_cache")])
 def test_bad_simulator_implementation_named(kw, field):
     from flipbot_jax.sim import SimConfig
 

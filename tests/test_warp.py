@@ -50,3 +50,27 @@ def test_warp_model_runs_in_warps_deterministic_mode():
                                                         | int(DeterminismType.CONSTRAINT))
     none = Simulator(SimConfig(impl="warp", warp_max_batch=1, warp_determinism="none"))
     assert none.base_model.opt._impl.deterministic == 0
+
+
+def test_warp_graph_mode_and_kept_graphs_reach_warp():
+    """The graph capture mode is MJX's; a larger graph cache reaches every Warp call site of
+    a program, the batched step included (registered when the scan's body is batched, after
+    it was traced), by the time the program is lowered; by default Warp keeps its own 32."""
+    import warp
+    from warp._src.jax.ffi import _FFI_CALLABLE_REGISTRY
+
+    from flipbot_jax.env import EnvConfig, PaperStackEnv
+
+    staged = Simulator(SimConfig(impl="warp", warp_max_batch=1, warp_graph_mode="warp_staged"))
+    assert staged.base_model.opt._impl.graph_mode == warp.JaxCallableGraphMode.WARP_STAGED
+
+    default = PaperStackEnv(EnvConfig(sim=SimConfig(impl="warp", warp_max_batch=2)))
+    jax.jit(lambda k: default.batch_reset(k, 2)).lower(jax.random.PRNGKey(0))
+    assert _FFI_CALLABLE_REGISTRY
+    assert all(c.graph_cache_max == 32 for c in _FFI_CALLABLE_REGISTRY.values())
+
+    kept = PaperStackEnv(EnvConfig(sim=SimConfig(impl="warp", warp_max_batch=2,
+                                                 warp_graph_cache=100)))
+    jax.jit(lambda k: kept.batch_reset(k, 2)).lower(jax.random.PRNGKey(0))
+    assert len(_FFI_CALLABLE_REGISTRY) >= 2   # the step traced, and batched
+    assert all(c.graph_cache_max >= 100 for c in _FFI_CALLABLE_REGISTRY.values())

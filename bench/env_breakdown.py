@@ -31,7 +31,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from arglists import add_impl_flags, impl_config  # noqa: E402
 from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
-PARTS = ("depth", "swipe", "attempt", "physics", "step")
+PARTS = ("depth", "swipe", "swipe_state", "attempt", "physics", "step")
 
 
 def main(argv=None):
@@ -75,6 +75,11 @@ def main(argv=None):
     def swipe(s):
         return env.batch_reset_to(s.scene, jax.random.PRNGKey(3))
 
+    def swipe_state(s):
+        sw = swipe(s).swipe
+        d = sw.data
+        return d.qpos, d.qvel, d.act, d.qacc_warmstart, sw.obs, sw.end_pose, sw.diverged
+
     def attempts(s, a):
         def one(sc, sw, act):
             act = grid.physical(grid.snap(act, jnp), jnp)
@@ -88,6 +93,7 @@ def main(argv=None):
 
     programs = {"depth": (depth, (state,), 0),
                 "swipe": (swipe, (state,), motion.settle_steps + motion.swipe_steps),
+                "swipe_state": (swipe_state, (state,), motion.settle_steps + motion.swipe_steps),
                 "attempt": (attempts, (state, actions), motion.act_steps),
                 "physics": (physics, (state, actions), motion.attempt_steps),
                 "step": (env.batch_step, (state, actions), motion.attempt_steps)}

@@ -50,9 +50,7 @@ def main(argv=None):
         raise SystemExit("--batch and --repeats must be positive")
 
     import jax
-    import jax.numpy as jnp
 
-    from flipbot_jax.attempt import attempt
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
     from physics_scaling import whole_attempt_physics
@@ -62,7 +60,7 @@ def main(argv=None):
                                tilts_deg=(0.0, 30.0, 60.0))
     sim_cfg = impl_config(SimConfig(), args, args.batch)
     env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=scenes))
-    sim, motion, grid = env.sim, sim_cfg.motion, env.cfg.grid
+    sim, motion = env.sim, sim_cfg.motion
 
     state = jax.block_until_ready(jax.jit(lambda k: env.batch_reset(k, args.batch))(
         jax.random.PRNGKey(0)))
@@ -80,12 +78,8 @@ def main(argv=None):
         d = sw.data
         return d.qpos, d.qvel, d.act, d.qacc_warmstart, sw.obs, sw.end_pose, sw.diverged
 
-    def attempts(s, a):
-        def one(sc, sw, act):
-            act = grid.physical(grid.snap(act, jnp), jnp)
-            return attempt(sim, sim.scene_model(sc), sw.data, sc, sw.end_pose, act,
-                           sw.diverged)
-        return jax.vmap(one)(s.scene, s.swipe, a)
+    def attempts(s, a):   # the outcome only: the next scene it also draws is left out
+        return jax.vmap(lambda si, ai: env._attempt(si, ai, None)[0])(s, a)
 
     def physics(s, a):
         n = motion.attempt_steps

@@ -26,6 +26,6 @@ def count_warp_captures() -> dict:
 
 def warp_graphs_kept() -> int:
     """How many captured graphs Warp's call sites hold now."""
-    from warp._src.jax.ffi import _FFI_CALLABLE_REGISTRY
+    from flipbot_jax.sim import warp_call_sites
 
-    return sum(c.graph_cache_size for c in _FFI_CALLABLE_REGISTRY.values())
+    return sum(c.graph_cache_size for c in warp_call_sites())

@@ -57,17 +57,17 @@ class SimConfig:
     def __post_init__(self):
         if self.impl not in IMPLS:
             raise ValueError(f"sim field 'impl' must be one of {IMPLS}, got {self.impl!r}")
-        for name in ("warp_max_batch", "warp_contacts_per_env", "warp_constraints_per_env"):
+        for name, least in (("warp_max_batch", 1), ("warp_contacts_per_env", 1),
+                            ("warp_constraints_per_env", 1),
+                            ("warp_graph_cache", WARP_OWN_GRAPH_CACHE)):
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                raise ValueError(f"sim field '{name}' must be a positive integer, got {v!r}")
+            if not isinstance(v, int) or isinstance(v, bool) or v < least:
+                need = ("a positive integer" if least == 1
+                        else f"an integer >= {least} (Warp's own)")
+                raise ValueError(f"sim field '{name}' must be {need}, got {v!r}")
         if self.warp_determinism not in WARP_DETERMINISM:
             raise ValueError(f"sim field 'warp_determinism' must be one of "
                              f"{tuple(WARP_DETERMINISM)}, got {self.warp_determinism!r}")
-        v = self.warp_graph_cache
-        if not isinstance(v, int) or isinstance(v, bool) or v < WARP_OWN_GRAPH_CACHE:
-            raise ValueError(f"sim field 'warp_graph_cache' must be an integer >= "
-                             f"{WARP_OWN_GRAPH_CACHE} (Warp's own), got {v!r}")
         if self.warp_graph_mode not in WARP_GRAPH_MODES:
             raise ValueError(f"sim field 'warp_graph_mode' must be one of {WARP_GRAPH_MODES}, "
                              f"got {self.warp_graph_mode!r}")
@@ -180,6 +180,16 @@ def _warp_model(mj_model: mujoco.MjModel, determinism: str, graph_mode: str) -> 
         deterministic=sum(int(DeterminismType[g]) for g in WARP_DETERMINISM[determinism]))))
 
 
+def warp_call_sites() -> list:
+    """Warp's JAX call sites registered so far (each keeps its captured CUDA graphs); empty
+    where Warp's registry, which is private, is not found."""
+    try:
+        from warp._src.jax.ffi import _FFI_CALLABLE_REGISTRY as registry
+    except ImportError:
+        return []
+    return list(registry.values())
+
+
 def keep_warp_graphs(limit: int) -> None:
     """Let every Warp call site registered so far keep at least `limit` captured graphs.
 
@@ -188,33 +198,28 @@ def keep_warp_graphs(limit: int) -> None:
     and each miss records all the step's launches again from Python (BENCHMARKS.md). Call
     sites are registered while a program is traced and batched (a scan's body is batched
     after it was traced), so this runs after every program is lowered, before it first runs
-    (`_keep_warp_graphs_after_lowering`). Warp's registry is private; without it the step
-    still runs, at Warp's own limit."""
-    try:
-        from warp._src.jax.ffi import _FFI_CALLABLE_REGISTRY as registry
-    except ImportError:
-        return
-    for call_site in list(registry.values()):
+    (`_keep_warp_graphs_after_lowering`). Without Warp's registry the step still runs, at
+    Warp's own limit."""
+    for call_site in warp_call_sites():
         kept = call_site.graph_cache_max
         if kept is not None and kept < limit:
             call_site.graph_cache_max = limit
 
 
-_GRAPHS_KEPT = {"limit": 0, "listening": False}
+_GRAPHS_KEPT = {"limit": 0}   # the largest limit asked for; 0 until the listener is added
 _LOWERED_EVENT = "/jax/core/compile/jaxpr_to_mlir_module_duration"
 
 
 def _keep_warp_graphs_after_lowering(limit: int) -> None:
     """From now on, after each program is lowered, its Warp call sites keep `limit` graphs
     (the largest limit any simulator asked for)."""
-    _GRAPHS_KEPT["limit"] = max(_GRAPHS_KEPT["limit"], limit)
-    if not _GRAPHS_KEPT["listening"]:
+    if _GRAPHS_KEPT["limit"] == 0:
         def on_event(event, duration_s, **kwargs):
             if event == _LOWERED_EVENT:
                 keep_warp_graphs(_GRAPHS_KEPT["limit"])
 
         monitoring.register_event_duration_secs_listener(on_event)
-        _GRAPHS_KEPT["listening"] = True
+    _GRAPHS_KEPT["limit"] = max(_GRAPHS_KEPT["limit"], limit)
 
 
 # rays cast side by side in the depth crop (a divisor of its 3,600 keeps every chunk full)

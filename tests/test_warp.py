@@ -57,20 +57,20 @@ def test_warp_graph_mode_and_kept_graphs_reach_warp():
     a program, the batched step included (registered when the scan's body is batched, after
     it was traced), by the time the program is lowered; by default Warp keeps its own 32."""
     import warp
-    from warp._src.jax.ffi import _FFI_CALLABLE_REGISTRY
 
     from flipbot_jax.env import EnvConfig, PaperStackEnv
+    from flipbot_jax.sim import warp_call_sites
 
     staged = Simulator(SimConfig(impl="warp", warp_max_batch=1, warp_graph_mode="warp_staged"))
     assert staged.base_model.opt._impl.graph_mode == warp.JaxCallableGraphMode.WARP_STAGED
 
     default = PaperStackEnv(EnvConfig(sim=SimConfig(impl="warp", warp_max_batch=2)))
     jax.jit(lambda k: default.batch_reset(k, 2)).lower(jax.random.PRNGKey(0))
-    assert _FFI_CALLABLE_REGISTRY
-    assert all(c.graph_cache_max == 32 for c in _FFI_CALLABLE_REGISTRY.values())
+    assert warp_call_sites()   # Warp's registry is found
+    assert all(c.graph_cache_max == 32 for c in warp_call_sites())
 
     kept = PaperStackEnv(EnvConfig(sim=SimConfig(impl="warp", warp_max_batch=2,
                                                  warp_graph_cache=100)))
     jax.jit(lambda k: kept.batch_reset(k, 2)).lower(jax.random.PRNGKey(0))
-    assert len(_FFI_CALLABLE_REGISTRY) >= 2   # the step traced, and batched
-    assert all(c.graph_cache_max >= 100 for c in _FFI_CALLABLE_REGISTRY.values())
+    assert len(warp_call_sites()) >= 2   # the step traced, and batched
+    assert all(c.graph_cache_max >= 100 for c in warp_call_sites())

@@ -11,8 +11,10 @@
 #                                            # warp_throughput_65k_none warp_breakdown_32k_none
 #                                            # warp_graphs_8k warp_graphs_throughput_8k (Warp's CUDA graphs:
 #                                            # captures per call, graphs kept, staged capture)
-#                                            # warp_swipe_output_8k warp_attempt_hlo_8k (why the swipe's steps are slow,
-#                                            # why the attempt's steps meet new buffer addresses)
+#                                            # warp_swipe_output_8k warp_swipe_output_32k warp_attempt_hlo_8k
+#                                            # warp_swipe_hlo_8k warp_swipe_split_8k warp_swipe_split_32k
+#                                            # (why the swipe's steps are slow, why the attempt's steps met
+#                                            # new buffer addresses)
 #                                            # (Warp with fewer determinism guarantees)
 #                                            # (MuJoCo Warp: needs warp-lang; its jobs run without JAX's preallocation,
 #                                            # since Warp allocates its own GPU memory beside JAX's pool)
@@ -101,12 +103,19 @@ for job in "$@"; do
          for v in "default" "warp_staged" "default --warp-graph-cache 4096"; do
            set -- $v; run ${job}_$1${2:+_cache} 170 bench/env_throughput.py --json --batch 8192 --iters 2 \
              --impl warp --warp-determinism none --skip-c --warp-graph-mode $v; done ;;
-  warp_swipe_output_8k) run $job 200 bench/env_breakdown.py --json --batch 8192 --impl warp \
-           --warp-determinism none --parts swipe,swipe_state,attempt ;;
-  warp_attempt_hlo_8k)   # the attempt's program as XLA compiled it for the GPU, packed
-         XLA_FLAGS="--xla_dump_to=/tmp/hlo_attempt --xla_dump_hlo_as_text" run $job 150 \
-           bench/env_breakdown.py --json --batch 8192 --impl warp --warp-determinism none --parts attempt
-         tar -C /tmp -czf "$out/hlo_attempt.tgz" hlo_attempt 2>> "$log" ;;
+  warp_swipe_output_8k|warp_swipe_output_32k)   # the swipe returning all its data, or the state only
+         [[ $job == *_32k ]] && batch=32768 || batch=8192
+         run $job 300 bench/env_breakdown.py --json --batch $batch --impl warp \
+           --warp-determinism none --parts swipe_state,swipe,attempt,physics ;;
+  warp_swipe_split_8k|warp_swipe_split_32k)   # the swipe's scan against two rollouts around the look
+         [[ $job == *_32k ]] && batch=32768 || batch=8192
+         run $job 300 bench/env_breakdown.py --json --batch $batch --impl warp \
+           --warp-determinism none --parts swipe,swipe_split,attempt ;;
+  warp_attempt_hlo_8k|warp_swipe_hlo_8k)   # the program as XLA compiled it for the GPU, packed
+         part=${job#warp_}; part=${part%_hlo_8k}; [[ $part == swipe ]] && part=swipe_state
+         XLA_FLAGS="--xla_dump_to=/tmp/hlo_$part --xla_dump_hlo_as_text --xla_dump_hlo_module_re=.*$part.*" \
+           run $job 150 bench/env_breakdown.py --json --batch 8192 --impl warp --warp-determinism none --parts $part
+         (cd /tmp && tar -czf "$out/hlo_$part.tgz" hlo_$part/*after_optimizations.txt hlo_$part/*thunk_sequence*.txt) 2>> "$log" ;;
   jax_scaling) run jax_scaling 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 ;;
   jax_scaling_thin) run jax_scaling_thin 200 bench/physics_scaling.py --json --batches 4096 --repeats 1 \
            --physics-variant thin_capsules ;;   # the stack before the beds, side by side

@@ -68,8 +68,8 @@ def whole_attempt_physics(env, p, action, n_steps: int):
     ctrls = schedule.whole_attempt_controls(
         sim.mapper.surface_height(p, jnp), env.cfg.sim.geometry.pad_radius_m, p.pad_offset_m,
         grid.physical(grid.snap(action, jnp), jnp), env.cfg.sim.motion, jnp)[:n_steps]
-    d, _, drag = sim.rollout(m, sim.initial_data(m, p), ctrls)
-    return jnp.sum(drag[-1]) + jnp.sum(d.qpos)
+    run = sim.rollout(m, sim.initial_data(m, p), ctrls)
+    return jnp.sum(run.drag[-1]) + jnp.sum(run.data.qpos)
 
 
 def measure(env, batch, n_steps, args):

@@ -16,7 +16,8 @@ def attempt(sim: Simulator, m: mjx.Model, d: mjx.Data, p: SceneParams, end_pose:
             action_si: jax.Array, swipe_diverged=False) -> Outcome:
     """Run the action (x m, z m, theta rad, close) from the post-swipe state; count sheets."""
     ctrls = schedule.act_controls(end_pose, action_si, sim.cfg.motion, jnp)
-    d_end, _, drag = sim.rollout(m, d, ctrls)
+    run = sim.rollout(m, d, ctrls)
+    d_end, drag = run.data, run.drag
     # a state that went non-finite or exploded during the attempt is caught at its end, as
     # C MuJoCo's attempt does (cmujoco.py); the start is checked too, for the swipe's state
     diverged = sim.diverged(d) | sim.diverged(d_end) | swipe_diverged

@@ -6,6 +6,7 @@ Functions here are pure and act on one environment; callers vmap them (env.py) a
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -222,6 +223,14 @@ def _keep_warp_graphs_after_lowering(limit: int) -> None:
     _GRAPHS_KEPT["limit"] = max(_GRAPHS_KEPT["limit"], limit)
 
 
+class Rollout(NamedTuple):
+    """What `Simulator.rollout` returns: the final data and a record of each step."""
+
+    data: mjx.Data
+    ft: jax.Array                  # (T, 6) F/T after each step (N, N*m, sensor frame)
+    drag: jax.Array                # (T, K) each sheet's drag towards the spine (m)
+
+
 # rays cast side by side in the depth crop (a divisor of its 3,600 keeps every chunk full)
 RAY_CHUNK = 360
 
@@ -277,16 +286,27 @@ class Simulator:
         return d.replace(qpos=qpos, ctrl=schedule.hover_pose(self.cfg.motion, jnp))
 
     # --- rollouts --------------------------------------------------------------------------
-    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array):
-        """Step through (T, 3) actuator targets; returns final data, (T, 6) F/T, (T, K) drag."""
+    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array) -> Rollout:
+        """Step through (T, 3) actuator targets, from `d` with the first of them.
 
-        def body(d, c):
-            d = mjx.step(m, d.replace(ctrl=c))
-            return d, (d.sensordata[:6], self.drag(d.xpos))
+        Each step's target reaches the step through the scan's carry (set at the end of the
+        step before), not as the scan's slice of `ctrls`: XLA on a GPU hands a custom call
+        such a slice in place, at another address on every step, and MuJoCo Warp, which
+        replays a captured CUDA graph only for the addresses it was captured with, then
+        recorded the step again at every one of an attempt's 360 steps (BENCHMARKS.md). The
+        physics is the same either way.
+        """
 
+        def body(d, c_next):
+            d = mjx.step(m, d)
+            return d.replace(ctrl=c_next), (d.sensordata[:6], self.drag(d.xpos))
+
+        if ctrls.ndim != 2 or ctrls.shape[0] == 0:
+            raise ValueError(f"rollout controls must be (T >= 1, nu), got shape {ctrls.shape}")
+        following = jnp.concatenate([ctrls[1:], ctrls[-1:]])
         with jax.named_scope("physics_rollout"):
-            d, (ft, drag) = jax.lax.scan(body, d, ctrls)
-        return d, ft, drag
+            d, (ft, drag) = jax.lax.scan(body, d.replace(ctrl=ctrls[0]), following)
+        return Rollout(data=d, ft=ft, drag=drag)
 
     def drag(self, xpos):
         """(K,) how far each sheet's outer link was dragged towards the spine (m)."""

@@ -37,6 +37,19 @@ class SwipeResult:
     diverged: Any      # bool
 
 
+def look(sim: Simulator, m: mjx.Model, p: SceneParams, d: mjx.Data, key: jax.Array):
+    """The depth crop of the settled stack in `d`, and the touch planned from its surface:
+    (depth (res, res), the touch's (swipe_steps, 3) targets, the pose it ends at). The ray
+    cast reads nothing of `d` but the geoms' poses (`mjx.ray`)."""
+    motion = sim.cfg.motion
+    depth = sim.depth_image(m, d)
+    depth = depth + p.depth_noise_std_m * jax.random.normal(key, depth.shape)
+    surface = depth_lib.surface_estimate(depth, sim.cfg.camera, jnp)
+    ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
+                                              p.pad_offset_m, motion, jnp)
+    return depth, ctrls, end_pose
+
+
 def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> SwipeResult:
     """Settle, look, touch, rub, sense. Noise comes from `key`; nothing is NaN on return.
 
@@ -44,34 +57,34 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
     compiles the MJX step once: the depth crop is taken, and the touch planned from it, inside
     the scan at the first step after the settle (a conditional on the step index, which is the
     same for every environment of a batch, so the ray cast runs once and not on every step).
+    Only the geoms' poses enter the conditional: with the whole data as its operand, XLA on a
+    GPU copied every field of the scan's carry at every step (1.35 GB a step at 8,192
+    environments) before MuJoCo Warp's step, which updates the carry in place (BENCHMARKS.md).
     """
     motion, cam = sim.cfg.motion, sim.cfg.camera
     key_depth, key_ft = jax.random.split(key)
     settle = schedule.settle_controls(motion, jnp)
     n_settle, n_swipe = motion.settle_steps, motion.swipe_steps
+    d_rest = sim.initial_data(m, p)
 
-    def look(d):
-        """The depth crop of the settled stack, and the swipe planned from its surface."""
-        depth = sim.depth_image(m, d)
-        depth = depth + p.depth_noise_std_m * jax.random.normal(key_depth, depth.shape)
-        surface = depth_lib.surface_estimate(depth, cam, jnp)
-        ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
-                                                  p.pad_offset_m, motion, jnp)
-        return depth, ctrls, end_pose
+    def look_at(geom_poses):
+        geom_xpos, geom_xmat = geom_poses
+        return look(sim, m, p, d_rest.replace(geom_xpos=geom_xpos, geom_xmat=geom_xmat),
+                    key_depth)
 
     def body(carry, t):
         d, plan = carry
-        plan = jax.lax.cond(t == n_settle, look, lambda _: plan, d)
+        plan = jax.lax.cond(t == n_settle, look_at, lambda _: plan, (d.geom_xpos, d.geom_xmat))
         ctrl = jnp.where(t < n_settle, settle[jnp.minimum(t, n_settle - 1)],
                          plan[1][jnp.clip(t - n_settle, 0, n_swipe - 1)])
         d = mjx.step(m, d.replace(ctrl=ctrl))
         return (d, plan), d.sensordata[:6]
 
-    d = sim.initial_data(m, p)
-    unplanned = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), jax.eval_shape(look, d))
+    unplanned = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype),
+                             jax.eval_shape(look_at, (d_rest.geom_xpos, d_rest.geom_xmat)))
     with jax.named_scope("physics_rollout"):
         (d, (depth, _, end_pose)), readings = jax.lax.scan(
-            body, (d, unplanned), jnp.arange(n_settle + n_swipe))
+            body, (d_rest, unplanned), jnp.arange(n_settle + n_swipe))
     ft_free, ft = readings[:n_settle], readings[n_settle:]
 
     start, stop = motion.ft_window()

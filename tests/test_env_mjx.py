@@ -170,3 +170,55 @@ def test_depth_cast_in_chunks_equals_every_ray_at_once(env):
     chunked, at_once = np.asarray(chunked), np.asarray(at_once)
     assert np.ptp(at_once) > 1e-3          # the crop sees an edge, not one flat value
     np.testing.assert_array_equal(chunked, at_once)
+
+
+def _eqns(jaxpr):
+    """Every equation of a jaxpr and of the jaxprs inside it (scan bodies, cond branches)."""
+    for e in jaxpr.eqns:
+        yield e
+        for v in e.params.values():
+            for sub in (v if isinstance(v, (tuple, list)) else [v]):
+                inner = getattr(sub, "jaxpr", None)
+                if inner is not None:
+                    yield from _eqns(getattr(inner, "jaxpr", inner))
+
+
+def test_swipe_conditional_takes_the_geom_poses_not_the_whole_data(env):
+    """The look (ray cast and plan) is a conditional inside the swipe's scan. Handed the whole
+    data, XLA on a GPU copied every field of the scan's carry at every step before MuJoCo
+    Warp's in-place step (BENCHMARKS.md), so it takes the geoms' poses, not the data."""
+    from flipbot_jax.swipe import swipe
+
+    sim, p = env.sim, fixed_scenes([("book", "printer", 0.0)])
+    p = jax.tree.map(lambda x: x[0], p)
+    jaxpr = jax.make_jaxpr(lambda p, k: swipe(sim, sim.scene_model(p), p, k))(
+        p, jax.random.PRNGKey(0)).jaxpr
+    scans = [e for e in _eqns(jaxpr) if e.primitive.name == "scan"]
+    (looks,) = [[e for e in _eqns(s.params["jaxpr"].jaxpr) if e.primitive.name == "cond"]
+                for s in scans if s.params["length"] == sim.cfg.motion.settle_steps
+                + sim.cfg.motion.swipe_steps]
+    data_leaves = len(jax.tree.leaves(sim.initial_data(sim.scene_model(p), p)))
+    assert looks, "the swipe's scan holds no conditional"
+    assert all(len(e.invars) < data_leaves / 2 for e in looks), [len(e.invars) for e in looks]
+
+
+def test_rollout_hands_the_step_its_control_through_the_carry(env):
+    """Each step of a rollout takes its control from the scan's carry, set one step before:
+    handed the scan's slice of the controls, XLA on a GPU passes MuJoCo Warp the slice in
+    place, at a new address on every step, and Warp recorded its CUDA graph again on each
+    (BENCHMARKS.md). That the controls still apply in order, the first to the first step, the
+    tests against C MuJoCo's outcomes check."""
+    sim = env.sim
+    p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
+    m = sim.scene_model(p)
+    d = sim.initial_data(m, p)
+    ctrls = jnp.asarray(schedule.settle_controls(SHORT, np))[:3] + jnp.arange(3.0)[:, None]
+    jaxpr = jax.make_jaxpr(lambda c: sim.rollout(m, d, c).data.ctrl)(ctrls).jaxpr
+    (scan,) = [e for e in jaxpr.eqns if e.primitive.name == "scan"]   # the rollout's own
+    body = scan.params["jaxpr"].jaxpr
+    n_consts, n_carry = scan.params["num_consts"], scan.params["num_carry"]
+    xs = body.invars[n_consts + n_carry:]
+    # the scanned controls feed only the carry's new ctrl, never the step itself
+    users = [e for e in body.eqns if any(v in xs for v in e.invars)]
+    assert not users, [e.primitive.name for e in users]
+    assert set(xs) <= set(body.outvars[:n_carry])

@@ -20,7 +20,7 @@ def settled(impl, scenes):
 
     def one(p):
         m = sim.scene_model(p)
-        _, _, drag = sim.rollout(m, sim.initial_data(m, p), ctrls)
+        drag = sim.rollout(m, sim.initial_data(m, p), ctrls).drag
         return drag[-1]
 
     return np.asarray(jax.jit(jax.vmap(one))(scene.stack_scenes(scenes)))

@@ -54,12 +54,11 @@ def main(argv=None):
 
     import jax
 
+    from flipbot_jax import schedule
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
-    from physics_scaling import whole_attempt_physics
-
-    from flipbot_jax import schedule
     from flipbot_jax.swipe import look
+    from physics_scaling import whole_attempt_physics
 
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),

@@ -103,14 +103,14 @@ for job in "$@"; do
          for v in "default" "warp_staged" "default --warp-graph-cache 4096"; do
            set -- $v; run ${job}_$1${2:+_cache} 170 bench/env_throughput.py --json --batch 8192 --iters 2 \
              --impl warp --warp-determinism none --skip-c --warp-graph-mode $v; done ;;
-  warp_swipe_output_8k|warp_swipe_output_32k)   # the swipe returning all its data, or the state only
+  warp_swipe_output_8k|warp_swipe_output_32k|warp_swipe_split_8k|warp_swipe_split_32k)
+         # the swipe returning all its data or the state only; the swipe's scan against two
+         # rollouts around the look
          [[ $job == *_32k ]] && batch=32768 || batch=8192
+         [[ $job == warp_swipe_output_* ]] && parts=swipe_state,swipe,attempt,physics \
+           || parts=swipe,swipe_split,attempt
          run $job 300 bench/env_breakdown.py --json --batch $batch --impl warp \
-           --warp-determinism none --parts swipe_state,swipe,attempt,physics ;;
-  warp_swipe_split_8k|warp_swipe_split_32k)   # the swipe's scan against two rollouts around the look
-         [[ $job == *_32k ]] && batch=32768 || batch=8192
-         run $job 300 bench/env_breakdown.py --json --batch $batch --impl warp \
-           --warp-determinism none --parts swipe,swipe_split,attempt ;;
+           --warp-determinism none --parts $parts ;;
   warp_attempt_hlo_8k|warp_swipe_hlo_8k)   # the program as XLA compiled it for the GPU, packed
          part=${job#warp_}; part=${part%_hlo_8k}; [[ $part == swipe ]] && part=swipe_state
          XLA_FLAGS="--xla_dump_to=/tmp/hlo_$part --xla_dump_hlo_as_text --xla_dump_hlo_module_re=.*$part.*" \

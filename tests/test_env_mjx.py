@@ -193,10 +193,10 @@ def test_swipe_conditional_takes_the_geom_poses_not_the_whole_data(env):
     p = jax.tree.map(lambda x: x[0], p)
     jaxpr = jax.make_jaxpr(lambda p, k: swipe(sim, sim.scene_model(p), p, k))(
         p, jax.random.PRNGKey(0)).jaxpr
-    scans = [e for e in _eqns(jaxpr) if e.primitive.name == "scan"]
-    (looks,) = [[e for e in _eqns(s.params["jaxpr"].jaxpr) if e.primitive.name == "cond"]
-                for s in scans if s.params["length"] == sim.cfg.motion.settle_steps
-                + sim.cfg.motion.swipe_steps]
+    steps = sim.cfg.motion.settle_steps + sim.cfg.motion.swipe_steps
+    (scan,) = [e for e in _eqns(jaxpr)
+               if e.primitive.name == "scan" and e.params["length"] == steps]
+    looks = [e for e in _eqns(scan.params["jaxpr"].jaxpr) if e.primitive.name == "cond"]
     data_leaves = len(jax.tree.leaves(sim.initial_data(sim.scene_model(p), p)))
     assert looks, "the swipe's scan holds no conditional"
     assert all(len(e.invars) < data_leaves / 2 for e in looks), [len(e.invars) for e in looks]

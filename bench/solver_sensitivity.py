@@ -1,8 +1,13 @@
-"""How much of the grid's outcome depends on the solver setting? C MuJoCo (float64) against
-itself at two settings, every closing grid action from one post-swipe state.
+"""How much of the grid's outcome depends on the solver setting, or on a press a few
+micrometres deeper? C MuJoCo (float64) against itself at two settings, every closing grid
+action from one post-swipe state.
 
     python bench/solver_sensitivity.py --json [--scenario book --paper printer --tilt 0]
-        [--settings 100,50 8,8]
+        [--settings 100,50 8,8] [--press-shift-um 1]
+
+`--press-shift-um S` moves the second run's press depth (the action's z) by S micrometres
+(negative: deeper), so that `--settings 100,50 100,50 --press-shift-um 1` gives how many
+outcomes a 1 um change of the press changes in C itself.
 
 Prints `agreement` (same none / one / several at both settings), and for the disagreeing
 actions how many have the top or second sheet's drag within 2 mm of the separation threshold
@@ -31,6 +36,8 @@ def main(argv=None):
     ap.add_argument("--tilt", type=float, default=0.0)
     ap.add_argument("--settings", nargs=2, default=["100,50", "8,8"],
                     help="two 'iterations,line-search' settings")
+    ap.add_argument("--press-shift-um", type=float, default=0.0,
+                    help="the second run presses this many micrometres higher (negative: deeper)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     try:
@@ -49,9 +56,12 @@ def main(argv=None):
     grid, values = landscape.grid_actions(opts)
     scene = nominal_scene(args.scenario, load_paper(args.paper), args.tilt)
     actions = grid.physical(values)
+    if not np.isfinite(args.press_shift_um) or abs(args.press_shift_um) > 1000:
+        ap.error(f"--press-shift-um must be finite and within 1000 um, got {args.press_shift_um}")
+    shifted = actions + np.array([0.0, args.press_shift_um * 1e-6, 0.0, 0.0])
     runs = []
-    for iterations, ls in settings:
-        r = landscape.landscape_c(sim_cfg, scene, actions, iterations, ls)
+    for (iterations, ls), acts in zip(settings, (actions, shifted)):
+        r = landscape.landscape_c(sim_cfg, scene, acts, iterations, ls)
         runs.append(dict(moved=r["moved"].clip(0, 2), drag=r["final_drag_m"][:, :2],
                          wall_s=r["wall_s"]))
     a, b = runs
@@ -60,7 +70,8 @@ def main(argv=None):
     near = (np.abs(np.stack([a["drag"], b["drag"]]) - threshold) < 0.002).any(axis=(0, 2))
     jumped = (np.abs(a["drag"] - b["drag"]) > 0.002).any(axis=1)
     result = dict(scenario=args.scenario, paper=args.paper, tilt=args.tilt,
-                  settings=[list(s) for s in settings], n_actions=int(len(values)),
+                  settings=[list(s) for s in settings], press_shift_um=args.press_shift_um,
+                  n_actions=int(len(values)),
                   agreement=float(1 - differ.mean()), disagreeing=int(differ.sum()),
                   near_threshold=int((differ & near).sum()),
                   jumped=int((differ & jumped).sum()),

@@ -18,8 +18,8 @@ def int_list(text: str, flag: str, minimum: int) -> list[int]:
 
 
 def add_impl_flags(ap) -> None:
-    """--impl, --warp-determinism, --warp-graph-mode and --warp-graph-cache; SimConfig names
-    a bad value (impl_config)."""
+    """--impl, --warp-determinism, --warp-graph-mode, --warp-graph-cache and --swipe-program;
+    SimConfig names a bad value (impl_config)."""
     ap.add_argument("--impl", default="jax", help="MJX implementation: jax or warp")
     ap.add_argument("--warp-determinism", default="all",
                     help="Warp's determinism guarantees kept: all, order or none "
@@ -30,6 +30,9 @@ def add_impl_flags(ap) -> None:
     ap.add_argument("--warp-graph-cache", type=int, default=None,
                     help="CUDA graphs Warp keeps per call site (default: "
                          "flipbot_jax.sim.SimConfig.warp_graph_cache; Warp's own is 32)")
+    ap.add_argument("--swipe-program", default="auto",
+                    help="the swipe's layout: auto, one_scan or two_rollouts "
+                         "(flipbot_jax.sim.SimConfig.swipe_program)")
 
 
 def impl_config(sim_cfg, args, max_batch: int):
@@ -37,4 +40,5 @@ def impl_config(sim_cfg, args, max_batch: int):
     graphs = {} if args.warp_graph_cache is None else {"warp_graph_cache": args.warp_graph_cache}
     return dataclasses.replace(sim_cfg, impl=args.impl, warp_max_batch=max_batch,
                                warp_determinism=args.warp_determinism,
-                               warp_graph_mode=args.warp_graph_mode, **graphs)
+                               warp_graph_mode=args.warp_graph_mode,
+                               swipe_program=args.swipe_program, **graphs)

@@ -4,10 +4,10 @@
 
 At one batch size, each part is its own jitted program over the batch, timed after a warm call:
   depth    the depth crop's ray cast alone, on the post-swipe states;
-  swipe    settle, look (the ray cast), touch, rub, sense: the scan of a reset;
+  swipe    settle, look (the ray cast), touch, rub, sense: the swipe of a reset, laid out as
+           `--swipe-program` says (two rollouts around the look, or one scan with the look a
+           conditional inside it: SimConfig.swipe_program);
   swipe_state  the same, returning the physics state and the observation, not the whole data;
-  swipe_split  the swipe's physics as two rollouts around the look, no conditional in a scan
-           (the final physics state only; bit-identical to the swipe's on Warp's CPU backend);
   attempt  move, push, close, hold from the post-swipe states, and the count;
   physics  the same number of physics steps as swipe + attempt, one scan, no ray cast
            (what bench/physics_scaling.py times);
@@ -34,7 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from arglists import add_impl_flags, impl_config  # noqa: E402
 from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
-PARTS = ("depth", "swipe", "swipe_state", "swipe_split", "attempt", "physics", "step")
+PARTS = ("depth", "swipe", "swipe_state", "attempt", "physics", "step")
 
 
 def main(argv=None):
@@ -54,10 +54,8 @@ def main(argv=None):
 
     import jax
 
-    from flipbot_jax import schedule
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
-    from flipbot_jax.swipe import look
     from physics_scaling import whole_attempt_physics
 
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
@@ -83,19 +81,6 @@ def main(argv=None):
         d = sw.data
         return d.qpos, d.qvel, d.act, d.qacc_warmstart, sw.obs, sw.end_pose, sw.diverged
 
-    def swipe_split(s):
-        def one(sc, key):
-            m = sim.scene_model(sc)
-            settled = sim.rollout(m, sim.initial_data(m, sc),
-                                  schedule.settle_controls(motion, jax.numpy)).data
-            key_depth = jax.random.split(jax.random.split(key)[0])[0]   # the swipe's
-            _, ctrls, _ = look(sim, m, sc, settled, key_depth)
-            d = sim.rollout(m, settled, ctrls).data
-            return d.qpos, d.qvel, d.act, d.qacc_warmstart
-
-        keys = jax.random.split(jax.random.PRNGKey(3), args.batch)
-        return jax.vmap(one)(s.scene, keys)
-
     def attempts(s, a):   # the outcome only: the next scene it also draws is left out
         return jax.vmap(lambda si, ai: env._attempt(si, ai, None)[0])(s, a)
 
@@ -106,7 +91,6 @@ def main(argv=None):
     programs = {"depth": (depth, (state,), 0),
                 "swipe": (swipe, (state,), motion.settle_steps + motion.swipe_steps),
                 "swipe_state": (swipe_state, (state,), motion.settle_steps + motion.swipe_steps),
-                "swipe_split": (swipe_split, (state,), motion.settle_steps + motion.swipe_steps),
                 "attempt": (attempts, (state, actions), motion.act_steps),
                 "physics": (physics, (state, actions), motion.attempt_steps),
                 "step": (env.batch_step, (state, actions), motion.attempt_steps)}
@@ -127,6 +111,7 @@ def main(argv=None):
                "impl": args.impl, "warp_determinism": args.warp_determinism,
                "warp_graph_mode": sim_cfg.warp_graph_mode,
                "warp_graph_cache": sim_cfg.warp_graph_cache,
+               "swipe_in_two_rollouts": sim_cfg.swipe_in_two_rollouts,
                "warp_graph_captures_per_call": (
                    (captures["n"] - captured_before) / args.repeats if captures else None),
                "warp_graphs_kept": warp_graphs_kept() if captures else None,

@@ -88,6 +88,7 @@ def main(argv=None):
         "warp_determinism": args.warp_determinism,
         "warp_graph_mode": sim_cfg.warp_graph_mode,
         "warp_graph_cache": sim_cfg.warp_graph_cache,
+        "swipe_in_two_rollouts": sim_cfg.swipe_in_two_rollouts,
         # CUDA graphs Warp captured per timed step (each records a physics step's launches)
         "warp_graph_captures_per_step": captures["n"] / args.iters if captures else None,
         "warp_graphs_kept": warp_graphs_kept() if captures else None,

@@ -7,8 +7,8 @@
 #                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # warp_scaling_order warp_scaling_none warp_landscape_order warp_landscape_none
-#                                            # warp_throughput_16k_none warp_throughput_32k_none warp_throughput_32k_order
-#                                            # warp_throughput_65k_none warp_breakdown_32k_none
+#                                            # warp_throughput_<N>k_<none|order|all> (N thousand environments:
+#                                            # 16k_none 32k_order 65k_none ...) warp_breakdown_32k_none
 #                                            # warp_graphs_8k warp_graphs_throughput_8k (Warp's CUDA graphs:
 #                                            # captures per call, graphs kept, staged capture)
 #                                            # warp_swipe_output_8k warp_swipe_output_32k warp_attempt_hlo_8k
@@ -87,12 +87,13 @@ for job in "$@"; do
            --repeats 1 --impl warp --warp-determinism ${job#warp_scaling_} ;;
   warp_landscape_order|warp_landscape_none) run $job 200 bench/action_landscape.py --physics both \
            --closed-only --repeats 2 --impl warp --warp-determinism ${job#warp_landscape_} --json ;;
-  warp_throughput_16k_none) run warp_throughput_16k_none 240 bench/env_throughput.py --json --batch 16384 \
-           --iters 2 --impl warp --warp-determinism none ;;
-  warp_throughput_32k_none|warp_throughput_32k_order) run $job 400 bench/env_throughput.py --json \
-           --batch 32768 --iters 2 --impl warp --warp-determinism ${job#warp_throughput_32k_} --skip-c ;;
-  warp_throughput_65k_none) run $job 300 bench/env_throughput.py --json --batch 65536 --iters 1 \
-           --impl warp --warp-determinism none --skip-c ;;
+  warp_throughput_[0-9]*k_none|warp_throughput_[0-9]*k_order|warp_throughput_[0-9]*k_all)
+         # warp_throughput_<thousands>k_<determinism>: the power of two nearest so many thousand
+         # environments (8k 8,192, 65k 65,536); C MuJoCo beside it up to 16k, one timed call from 65k
+         k=${job#warp_throughput_}; k=${k%%k_*}
+         batch=1024; while (( batch * 2 <= k * 1024 + 1024 )); do batch=$(( batch * 2 )); done
+         run $job 400 bench/env_throughput.py --json --batch $batch --iters $(( k >= 64 ? 1 : 2 )) \
+           --impl warp --warp-determinism ${job##*_} $( (( k > 16 )) && echo --skip-c ) ;;
   warp_breakdown_32k_none) run $job 400 bench/env_breakdown.py --json --batch 32768 --impl warp \
            --warp-determinism none --parts depth,attempt,swipe,physics,step ;;   # where a step's time goes
   warp_graphs_8k)   # the swipe and the attempt apart: Warp's default, staged capture, 4,096 graphs kept
@@ -103,14 +104,15 @@ for job in "$@"; do
          for v in "default" "warp_staged" "default --warp-graph-cache 4096"; do
            set -- $v; run ${job}_$1${2:+_cache} 170 bench/env_throughput.py --json --batch 8192 --iters 2 \
              --impl warp --warp-determinism none --skip-c --warp-graph-mode $v; done ;;
-  warp_swipe_output_8k|warp_swipe_output_32k|warp_swipe_split_8k|warp_swipe_split_32k)
-         # the swipe returning all its data or the state only; the swipe's scan against two
-         # rollouts around the look
+  warp_swipe_output_8k|warp_swipe_output_32k)   # the swipe returning all its data or the state only
          [[ $job == *_32k ]] && batch=32768 || batch=8192
-         [[ $job == warp_swipe_output_* ]] && parts=swipe_state,swipe,attempt,physics \
-           || parts=swipe,swipe_split,attempt
          run $job 300 bench/env_breakdown.py --json --batch $batch --impl warp \
-           --warp-determinism none --parts $parts ;;
+           --warp-determinism none --parts swipe_state,swipe,attempt,physics ;;
+  warp_swipe_split_8k|warp_swipe_split_32k)   # the swipe's two layouts (one scan, two rollouts)
+         [[ $job == *_32k ]] && batch=32768 || batch=8192
+         for layout in one_scan two_rollouts; do
+           run ${job}_$layout 200 bench/env_breakdown.py --json --batch $batch --impl warp \
+             --warp-determinism none --parts swipe,attempt --swipe-program $layout; done ;;
   warp_attempt_hlo_8k|warp_swipe_hlo_8k)   # the program as XLA compiled it for the GPU, packed
          part=${job#warp_}; part=${part%_hlo_8k}; [[ $part == swipe ]] && part=swipe_state
          XLA_FLAGS="--xla_dump_to=/tmp/hlo_$part --xla_dump_hlo_as_text --xla_dump_hlo_module_re=.*$part.*" \

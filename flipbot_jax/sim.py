@@ -54,6 +54,13 @@ class SimConfig:
     # miss records every launch of the step again from Python; more graphs hold more GPU
     # memory, and keeping 4,096 ran a 16,384 batch out of memory (BENCHMARKS.md)
     warp_graph_cache: int = 32   # at least Warp's own; the largest asked for holds process-wide
+    # how the swipe's program is laid out (SWIPE_PROGRAMS): "one_scan" (settle and touch in
+    # one scan, the look a conditional at the settle's end: the step is compiled once),
+    # "two_rollouts" (settle, look, touch: no conditional inside a scan) or "auto", which is
+    # two_rollouts on Warp and one_scan on the JAX pipeline. On Warp both give the same
+    # physics; the JAX pipeline's float32 state depends on how its program is compiled
+    # (BENCHMARKS.md, "Two things the GPU compiler did to Warp's step")
+    swipe_program: str = "auto"
 
     def __post_init__(self):
         if self.impl not in IMPLS:
@@ -72,6 +79,16 @@ class SimConfig:
         if self.warp_graph_mode not in WARP_GRAPH_MODES:
             raise ValueError(f"sim field 'warp_graph_mode' must be one of {WARP_GRAPH_MODES}, "
                              f"got {self.warp_graph_mode!r}")
+        if self.swipe_program not in SWIPE_PROGRAMS:
+            raise ValueError(f"sim field 'swipe_program' must be one of {SWIPE_PROGRAMS}, "
+                             f"got {self.swipe_program!r}")
+
+    @property
+    def swipe_in_two_rollouts(self) -> bool:
+        """Whether the swipe runs as two rollouts around its look (see `swipe_program`)."""
+        if self.swipe_program == "auto":
+            return self.impl == "warp"
+        return self.swipe_program == "two_rollouts"
 
     def with_solver(self, iterations: int | None = None, ls_iterations: int | None = None,
                     solver: str | None = None) -> "SimConfig":
@@ -95,6 +112,7 @@ WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
 # warp.JaxCallableGraphMode
 WARP_GRAPH_MODES = ("default", "warp", "warp_staged", "warp_staged_ex", "none")
 WARP_OWN_GRAPH_CACHE = 32   # graphs a Warp call site keeps unless told otherwise
+SWIPE_PROGRAMS = ("auto", "one_scan", "two_rollouts")
 
 
 def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:

@@ -5,7 +5,9 @@
 3. the gripper descends to the surface estimated from depth plus a tolerance, the finger is
    pressurised and presses into the stack, rubs a few millimetres towards the spine, settles;
 4. the six F/T channels (N, N*m, sensor frame) are averaged over the last readings.
-The swipe is one fixed-length `lax.scan`; the function is jitted (and vmapped) by its caller.
+The swipe's physics is fixed-length `lax.scan`s (two rollouts around the look, or one scan with
+the look inside it: `SimConfig.swipe_program`); the function is jitted (and vmapped) by its
+caller.
 """
 
 from __future__ import annotations
@@ -53,19 +55,55 @@ def look(sim: Simulator, m: mjx.Model, p: SceneParams, d: mjx.Data, key: jax.Arr
 def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> SwipeResult:
     """Settle, look, touch, rub, sense. Noise comes from `key`; nothing is NaN on return.
 
-    The whole swipe is one `lax.scan` over its physics steps, so a program that holds it
-    compiles the MJX step once: the depth crop is taken, and the touch planned from it, inside
-    the scan at the first step after the settle (a conditional on the step index, which is the
-    same for every environment of a batch, so the ray cast runs once and not on every step).
-    Only the geoms' poses enter the conditional: with the whole data as its operand, XLA on a
-    GPU copied every field of the scan's carry at every step (1.35 GB a step at 8,192
-    environments) before MuJoCo Warp's step, which updates the carry in place (BENCHMARKS.md).
-    """
+    Two layouts of one physics (`SimConfig.swipe_program`): two rollouts around the look, or
+    one scan over the settle and the touch with the look a conditional inside it."""
     motion, cam = sim.cfg.motion, sim.cfg.camera
     key_depth, key_ft = jax.random.split(key)
+    d_rest = sim.initial_data(m, p)
+    if sim.cfg.swipe_in_two_rollouts:
+        d, depth, end_pose, ft_free, ft = _swipe_two_rollouts(sim, m, p, d_rest, key_depth)
+    else:
+        d, depth, end_pose, ft_free, ft = _swipe_one_scan(sim, m, p, d_rest, key_depth)
+
+    start, stop = motion.ft_window()
+    ft = ft[start:stop].mean(axis=0)
+    if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
+        ft = ft - ft_free[-motion.ft_average_steps:].mean(axis=0)
+    ft_scale = jnp.asarray([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+    ft = ft + p.ft_noise_std * ft_scale * jax.random.normal(key_ft, (6,))
+
+    diverged = sim.diverged(d) | ~jnp.isfinite(ft).all() | ~jnp.isfinite(depth).all()
+    obs = Observation(depth=jnp.nan_to_num(depth, nan=cam.max_depth_m).astype(jnp.float32),
+                      ft=jnp.where(diverged, 0.0, jnp.nan_to_num(ft)).astype(jnp.float32))
+    return SwipeResult(data=d, obs=obs, end_pose=end_pose, diverged=diverged)
+
+
+def _swipe_two_rollouts(sim: Simulator, m: mjx.Model, p: SceneParams, d_rest: mjx.Data,
+                        key_depth: jax.Array):
+    """The settle's rollout, the look at the settled stack, the touch's rollout: (final data,
+    depth, end pose, the settle's and the touch's F/T readings). No conditional inside a
+    scan: on a GPU, XLA's conditional in the one-scan layout made each of the swipe's steps
+    cost about 2.3x an attempt's on MuJoCo Warp (BENCHMARKS.md); the program holds the step
+    once more."""
+    settled = sim.rollout(m, d_rest, schedule.settle_controls(sim.cfg.motion, jnp))
+    depth, touch, end_pose = look(sim, m, p, settled.data, key_depth)
+    touched = sim.rollout(m, settled.data, touch)
+    return touched.data, depth, end_pose, settled.ft, touched.ft
+
+
+def _swipe_one_scan(sim: Simulator, m: mjx.Model, p: SceneParams, d_rest: mjx.Data,
+                    key_depth: jax.Array):
+    """The swipe as one `lax.scan` over its physics steps, so that a program holding it
+    compiles the MJX step once; returns what `_swipe_two_rollouts` does. The depth crop is
+    taken, and the touch planned from it, inside the scan at the first step after the settle
+    (a conditional on the step index, the same for every environment of a batch, so the ray
+    cast runs once and not on every step). Only the geoms' poses enter the conditional: with
+    the whole data as its operand, XLA on a GPU copied every field of the scan's carry at
+    every step (1.35 GB a step at 8,192 environments) before MuJoCo Warp's step, which
+    updates the carry in place (BENCHMARKS.md)."""
+    motion = sim.cfg.motion
     settle = schedule.settle_controls(motion, jnp)
     n_settle, n_swipe = motion.settle_steps, motion.swipe_steps
-    d_rest = sim.initial_data(m, p)
 
     def look_at(geom_poses):
         geom_xpos, geom_xmat = geom_poses
@@ -85,16 +123,4 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
     with jax.named_scope("physics_rollout"):
         (d, (depth, _, end_pose)), readings = jax.lax.scan(
             body, (d_rest, unplanned), jnp.arange(n_settle + n_swipe))
-    ft_free, ft = readings[:n_settle], readings[n_settle:]
-
-    start, stop = motion.ft_window()
-    ft = ft[start:stop].mean(axis=0)
-    if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
-        ft = ft - ft_free[-motion.ft_average_steps:].mean(axis=0)
-    ft_scale = jnp.asarray([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
-    ft = ft + p.ft_noise_std * ft_scale * jax.random.normal(key_ft, (6,))
-
-    diverged = sim.diverged(d) | ~jnp.isfinite(ft).all() | ~jnp.isfinite(depth).all()
-    obs = Observation(depth=jnp.nan_to_num(depth, nan=cam.max_depth_m).astype(jnp.float32),
-                      ft=jnp.where(diverged, 0.0, jnp.nan_to_num(ft)).astype(jnp.float32))
-    return SwipeResult(data=d, obs=obs, end_pose=end_pose, diverged=diverged)
+    return d, depth, end_pose, readings[:n_settle], readings[n_settle:]

@@ -1,6 +1,8 @@
 """The MJX environment on the CPU, with short phases: shapes, one program for all scenes,
 identical inputs give identical outcomes, divergence is caught, MJX agrees with C MuJoCo."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -8,7 +10,7 @@ import pytest
 
 from flipbot_jax import env as env_lib
 from flipbot_jax import papers, scene, schedule
-from flipbot_jax.sim import SimConfig
+from flipbot_jax.sim import SimConfig, Simulator
 
 # one worker compiles the MJX environment once for all these tests (pytest-xdist --dist loadgroup)
 pytestmark = pytest.mark.xdist_group("mjx_env")
@@ -187,19 +189,48 @@ def test_swipe_conditional_takes_the_geom_poses_not_the_whole_data(env):
     """The look (ray cast and plan) is a conditional inside the swipe's scan. Handed the whole
     data, XLA on a GPU copied every field of the scan's carry at every step before MuJoCo
     Warp's in-place step (BENCHMARKS.md), so it takes the geoms' poses, not the data."""
-    from flipbot_jax.swipe import swipe
-
-    sim, p = env.sim, fixed_scenes([("book", "printer", 0.0)])
-    p = jax.tree.map(lambda x: x[0], p)
-    jaxpr = jax.make_jaxpr(lambda p, k: swipe(sim, sim.scene_model(p), p, k))(
-        p, jax.random.PRNGKey(0)).jaxpr
+    sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="one_scan"))
+    p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
     steps = sim.cfg.motion.settle_steps + sim.cfg.motion.swipe_steps
-    (scan,) = [e for e in _eqns(jaxpr)
-               if e.primitive.name == "scan" and e.params["length"] == steps]
+    (scan,) = _swipe_scans(sim, p, steps)
     looks = [e for e in _eqns(scan.params["jaxpr"].jaxpr) if e.primitive.name == "cond"]
     data_leaves = len(jax.tree.leaves(sim.initial_data(sim.scene_model(p), p)))
     assert looks, "the swipe's scan holds no conditional"
     assert all(len(e.invars) < data_leaves / 2 for e in looks), [len(e.invars) for e in looks]
+
+
+def _swipe_scans(sim, p, length):
+    """The scans of `length` steps in the swipe's program for scene p."""
+    from flipbot_jax.swipe import swipe
+
+    jaxpr = jax.make_jaxpr(lambda p, k: swipe(sim, sim.scene_model(p), p, k))(
+        p, jax.random.PRNGKey(0)).jaxpr
+    return [e for e in _eqns(jaxpr) if e.primitive.name == "scan" and e.params["length"] == length]
+
+
+def test_swipe_in_two_rollouts_has_no_conditional_in_a_scan(env):
+    """Laid out as two rollouts (Warp's default, `SimConfig.swipe_program`), the swipe steps
+    through the settle and the touch in two scans of their lengths, neither holding a
+    conditional beyond the physics step's own: on a GPU XLA's conditional inside the scan made each swipe step cost about
+    2.3x an attempt step on MuJoCo Warp (BENCHMARKS.md). On Warp both layouts give the same
+    physics (tests/test_warp.py)."""
+    assert SimConfig(impl="warp").swipe_in_two_rollouts
+    assert not SimConfig(impl="jax").swipe_in_two_rollouts
+    sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="two_rollouts"))
+    p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
+    motion = sim.cfg.motion
+    settle, touch = (_swipe_scans(sim, p, n) for n in (motion.settle_steps, motion.swipe_steps))
+    assert len(settle) == 1 and len(touch) == 1
+
+    def conds(scan):
+        return sum(e.primitive.name == "cond" for e in _eqns(scan.params["jaxpr"].jaxpr))
+
+    # a bare rollout's scan holds the conditionals of the physics step itself, and no more
+    m, d = sim.scene_model(p), sim.initial_data(sim.scene_model(p), p)
+    ctrls = jnp.asarray(schedule.settle_controls(motion, np))
+    (rollout,) = [e for e in jax.make_jaxpr(lambda c: sim.rollout(m, d, c).data.qpos)(
+        ctrls).jaxpr.eqns if e.primitive.name == "scan"]
+    assert conds(settle[0]) == conds(touch[0]) == conds(rollout)
 
 
 def test_rollout_hands_the_step_its_control_through_the_carry(env):

@@ -137,7 +137,8 @@ def test_bad_geometry_and_motion_named():
                                         "warp_constraints_per_env"),
                                        ({"warp_determinism": "atomics"}, "warp_determinism"),
                                        ({"warp_graph_mode": "jax"}, "warp_graph_mode"),
-                                       ({"warp_graph_cache": 8}, "warp_graph_cache")])
+                                       ({"warp_graph_cache": 8}, "warp_graph_cache"),
+                                       ({"swipe_program": "split"}, "swipe_program")])
 def test_bad_simulator_implementation_named(kw, field):
     from flipbot_jax.sim import SimConfig
 

@@ -74,3 +74,25 @@ def test_warp_graph_mode_and_kept_graphs_reach_warp():
     jax.jit(lambda k: kept.batch_reset(k, 2)).lower(jax.random.PRNGKey(0))
     assert len(warp_call_sites()) >= 2   # the step traced, and batched
     assert all(c.graph_cache_max >= 100 for c in warp_call_sites())
+
+
+def test_warp_swipe_is_the_same_in_both_layouts():
+    """The swipe as two rollouts around its look (Warp's default) and as one scan with the
+    look inside it step the same physics: on Warp's CPU backend their post-swipe states and
+    observations are bit-identical (SimConfig.swipe_program)."""
+    import dataclasses
+
+    from flipbot_jax.swipe import swipe
+
+    specs = [("book", "printer", 0.0), ("box", "coated", 30.0)]
+    p = scene.stack_scenes([scene.nominal_scene(s, papers.BUILTIN_PAPERS[k], t)
+                            for s, k, t in specs])
+    keys = jax.random.split(jax.random.PRNGKey(3), len(specs))
+    cfg = SimConfig(impl="warp", warp_max_batch=len(specs), motion=schedule.SHORT_MOTION)
+    results = []
+    for layout in ("two_rollouts", "one_scan"):
+        sim = Simulator(dataclasses.replace(cfg, swipe_program=layout))
+        out = jax.jit(jax.vmap(lambda p, k: swipe(sim, sim.scene_model(p), p, k)))(p, keys)
+        results.append((out.data.qpos, out.data.qvel, out.obs.ft, out.obs.depth, out.end_pose))
+    for two, one in zip(*results):
+        np.testing.assert_array_equal(np.asarray(two), np.asarray(one))

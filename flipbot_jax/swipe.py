@@ -82,9 +82,9 @@ def _swipe_two_rollouts(sim: Simulator, m: mjx.Model, p: SceneParams, d_rest: mj
                         key_depth: jax.Array):
     """The settle's rollout, the look at the settled stack, the touch's rollout: (final data,
     depth, end pose, the settle's and the touch's F/T readings). No conditional inside a
-    scan: on a GPU, XLA's conditional in the one-scan layout made each of the swipe's steps
-    cost about 2.3x an attempt's on MuJoCo Warp (BENCHMARKS.md); the program holds the step
-    once more."""
+    scan: on a GPU each step of the one-scan swipe cost about 2.3x an attempt step on MuJoCo
+    Warp, and the conditional in its scan is the suspect (not yet timed apart; BENCHMARKS.md);
+    the program holds the step once more."""
     settled = sim.rollout(m, d_rest, schedule.settle_controls(sim.cfg.motion, jnp))
     depth, touch, end_pose = look(sim, m, p, settled.data, key_depth)
     touched = sim.rollout(m, settled.data, touch)

@@ -211,9 +211,9 @@ def _swipe_scans(sim, p, length):
 def test_swipe_in_two_rollouts_has_no_conditional_in_a_scan(env):
     """Laid out as two rollouts (Warp's default, `SimConfig.swipe_program`), the swipe steps
     through the settle and the touch in two scans of their lengths, neither holding a
-    conditional beyond the physics step's own: on a GPU XLA's conditional inside the scan made each swipe step cost about
-    2.3x an attempt step on MuJoCo Warp (BENCHMARKS.md). On Warp both layouts give the same
-    physics (tests/test_warp.py)."""
+    conditional beyond the physics step's own: on a GPU a step of the one-scan swipe, whose
+    scan holds the look's conditional, cost about 2.3x an attempt step on MuJoCo Warp
+    (BENCHMARKS.md). On Warp both layouts give the same physics (tests/test_warp.py)."""
     assert SimConfig(impl="warp").swipe_in_two_rollouts
     assert not SimConfig(impl="jax").swipe_in_two_rollouts
     sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="two_rollouts"))

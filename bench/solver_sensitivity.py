@@ -46,6 +46,8 @@ def main(argv=None):
             raise ValueError
     except ValueError:
         ap.error("--settings takes two 'iterations,line-search' pairs of positive integers")
+    if not np.isfinite(args.press_shift_um) or abs(args.press_shift_um) > 1000:
+        ap.error(f"--press-shift-um must be finite and within 1000 um, got {args.press_shift_um}")
 
     import action_landscape as landscape
     from flipbot_jax.papers import load_paper
@@ -56,8 +58,6 @@ def main(argv=None):
     grid, values = landscape.grid_actions(opts)
     scene = nominal_scene(args.scenario, load_paper(args.paper), args.tilt)
     actions = grid.physical(values)
-    if not np.isfinite(args.press_shift_um) or abs(args.press_shift_um) > 1000:
-        ap.error(f"--press-shift-um must be finite and within 1000 um, got {args.press_shift_um}")
     shifted = actions + np.array([0.0, args.press_shift_um * 1e-6, 0.0, 0.0])
     runs = []
     for (iterations, ls), acts in zip(settings, (actions, shifted)):

@@ -192,20 +192,24 @@ def test_swipe_conditional_takes_the_geom_poses_not_the_whole_data(env):
     sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="one_scan"))
     p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
     steps = sim.cfg.motion.settle_steps + sim.cfg.motion.swipe_steps
-    (scan,) = _swipe_scans(sim, p, steps)
+    (scan,) = _swipe_scans(sim, p)[steps]
     looks = [e for e in _eqns(scan.params["jaxpr"].jaxpr) if e.primitive.name == "cond"]
     data_leaves = len(jax.tree.leaves(sim.initial_data(sim.scene_model(p), p)))
     assert looks, "the swipe's scan holds no conditional"
     assert all(len(e.invars) < data_leaves / 2 for e in looks), [len(e.invars) for e in looks]
 
 
-def _swipe_scans(sim, p, length):
-    """The scans of `length` steps in the swipe's program for scene p."""
+def _swipe_scans(sim, p):
+    """The scans in the swipe's program for scene p, by their number of steps."""
     from flipbot_jax.swipe import swipe
 
     jaxpr = jax.make_jaxpr(lambda p, k: swipe(sim, sim.scene_model(p), p, k))(
         p, jax.random.PRNGKey(0)).jaxpr
-    return [e for e in _eqns(jaxpr) if e.primitive.name == "scan" and e.params["length"] == length]
+    scans = {}
+    for e in _eqns(jaxpr):
+        if e.primitive.name == "scan":
+            scans.setdefault(e.params["length"], []).append(e)
+    return scans
 
 
 def test_swipe_in_two_rollouts_has_no_conditional_in_a_scan(env):
@@ -219,14 +223,16 @@ def test_swipe_in_two_rollouts_has_no_conditional_in_a_scan(env):
     sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="two_rollouts"))
     p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
     motion = sim.cfg.motion
-    settle, touch = (_swipe_scans(sim, p, n) for n in (motion.settle_steps, motion.swipe_steps))
-    assert len(settle) == 1 and len(touch) == 1
+    scans = _swipe_scans(sim, p)
+    settle, touch = scans.get(motion.settle_steps, []), scans.get(motion.swipe_steps, [])
+    assert len(settle) == 1 and len(touch) == 1, {n: len(v) for n, v in scans.items()}
 
     def conds(scan):
         return sum(e.primitive.name == "cond" for e in _eqns(scan.params["jaxpr"].jaxpr))
 
     # a bare rollout's scan holds the conditionals of the physics step itself, and no more
-    m, d = sim.scene_model(p), sim.initial_data(sim.scene_model(p), p)
+    m = sim.scene_model(p)
+    d = sim.initial_data(m, p)
     ctrls = jnp.asarray(schedule.settle_controls(motion, np))
     (rollout,) = [e for e in jax.make_jaxpr(lambda c: sim.rollout(m, d, c).data.qpos)(
         ctrls).jaxpr.eqns if e.primitive.name == "scan"]

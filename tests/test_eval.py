@@ -425,7 +425,7 @@ def test_env_breakdown_names_what_is_wrong_with_its_arguments():
 @pytest.mark.parametrize("shift", ["nan", "2000"])
 def test_solver_sensitivity_refuses_a_press_shift_it_cannot_apply(shift, capsys):
     """bench/solver_sensitivity.py names a non-finite or millimetre-sized --press-shift-um
-    before it runs C MuJoCo."""
+    before it builds anything."""
     script = _bench("solver_sensitivity")
     with pytest.raises(SystemExit):
         script.main(["--press-shift-um", shift])

@@ -63,6 +63,7 @@ def parse_args(argv=None):
                     help="JSON overrides of StackGeometry fields, e.g. '{\"solimp\": \"0.9 0.95 0.001 0.5 2\"}'")
     ap.add_argument("--physics-config", default="{}", help="JSON overrides of PhysicsConfig")
     ap.add_argument("--motion", default="{}", help="JSON overrides of MotionConfig")
+    ap.add_argument("--camera", default="{}", help="JSON overrides of the DepthCamera")
     ap.add_argument("--table", action="store_true",
                     help="best action for each paper x tilt of the book (9 combinations)")
     ap.add_argument("--pages", default=None,
@@ -104,6 +105,7 @@ def make_sim_config(args):
         geometry=dataclasses.replace(base.geometry, **json.loads(args.geometry)),
         physics=dataclasses.replace(base.physics, **json.loads(args.physics_config)),
         motion=dataclasses.replace(base.motion, **json.loads(args.motion)),
+        camera=dataclasses.replace(base.camera, **json.loads(args.camera)),
     ).with_solver(args.iterations, args.ls_iterations)
 
 

@@ -106,6 +106,7 @@ class CSimulator:
         for m, p, s in zip(models, scenes, states):
             depth = self.depth_image(m, s)
             depth = depth + float(p.depth_noise_std_m) * rng.standard_normal(depth.shape)
+            depth = depth_lib.read_out(depth, cam)
             surface = depth_lib.surface_estimate(depth, cam)
             c, end = schedule.swipe_controls(surface, self.cfg.geometry.pad_radius_m,
                                              np.asarray(p.pad_offset_m), motion)

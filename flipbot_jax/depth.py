@@ -22,12 +22,17 @@ class DepthCamera:
     centre_inset_m: float = 0.01    # crop centred this far inside the free edge (the corner)
     max_depth_m: float = 1.0
     surface_window: int = 8         # pixels of the central window used to estimate the surface
+    depth_unit_m: float = 0.0       # the step of the depth readings (0: continuous)
 
     def __post_init__(self):
         if not isinstance(self.resolution, int) or self.resolution < 2:
             raise ValueError("camera field 'resolution' must be an integer >= 2")
         if not 0 < self.surface_window <= self.resolution:
             raise ValueError("camera field 'surface_window' must be in [1, resolution]")
+        unit = self.depth_unit_m
+        if isinstance(unit, bool) or not (isinstance(unit, (int, float)) and np.isfinite(unit)
+                                          and 0 <= unit <= 0.01):
+            raise ValueError(f"camera field 'depth_unit_m' must be in [0, 0.01] m, got {unit!r}")
 
 
 def camera_rays(cam: DepthCamera, g: mjcf.StackGeometry) -> tuple[np.ndarray, np.ndarray]:
@@ -44,6 +49,14 @@ def depth_from_distance(dist, vec, cam: DepthCamera, xp=np):
     depth = xp.where(dist < 0, cam.max_depth_m, dist * (-vec[:, 2]))
     depth = xp.minimum(depth, cam.max_depth_m)
     return depth.reshape(cam.resolution, cam.resolution)
+
+
+def read_out(depth, cam: DepthCamera, xp=np):
+    """The depth the camera reports for the true (noisy) `depth`: rounded to its depth unit,
+    as a depth camera's integer readings are (`depth_unit_m` 0 reports it as it is)."""
+    if not cam.depth_unit_m:
+        return depth
+    return xp.round(depth / cam.depth_unit_m) * cam.depth_unit_m
 
 
 def surface_estimate(depth, cam: DepthCamera, xp=np):

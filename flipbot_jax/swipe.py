@@ -46,6 +46,7 @@ def look(sim: Simulator, m: mjx.Model, p: SceneParams, d: mjx.Data, key: jax.Arr
     motion = sim.cfg.motion
     depth = sim.depth_image(m, d)
     depth = depth + p.depth_noise_std_m * jax.random.normal(key, depth.shape)
+    depth = depth_lib.read_out(depth, sim.cfg.camera, jnp)
     surface = depth_lib.surface_estimate(depth, sim.cfg.camera, jnp)
     ctrls, end_pose = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m,
                                               p.pad_offset_m, motion, jnp)

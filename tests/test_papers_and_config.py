@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from flipbot_jax import actions, mjcf, papers, scene, schedule
+from flipbot_jax import actions, depth, mjcf, papers, scene, schedule
 
 
 def test_builtin_papers_match_table_ii():
@@ -128,6 +128,23 @@ def test_bad_geometry_and_motion_named():
         mjcf.StackGeometry(n_links=0)
     with pytest.raises(ValueError, match="flex_steps"):
         schedule.MotionConfig(flex_steps=0)
+
+
+@pytest.mark.parametrize("unit", [-0.001, float("nan"), 0.02, "0.25mm", True])
+def test_bad_depth_unit_named(unit):
+    with pytest.raises(ValueError, match="depth_unit_m"):
+        depth.DepthCamera(depth_unit_m=unit)
+
+
+def test_depth_read_out_rounds_to_the_unit_in_numpy_and_jax():
+    import jax.numpy as jnp
+    true = np.array([0.24226, 0.242374, 0.242376, 0.5])
+    cam = depth.DepthCamera(depth_unit_m=0.00025)
+    want = [0.24225, 0.24225, 0.2425, 0.5]
+    np.testing.assert_allclose(depth.read_out(true, cam), want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(depth.read_out(jnp.asarray(true, jnp.float32), cam,
+                                                         jnp)), want, rtol=0, atol=1e-7)
+    assert depth.read_out(true, depth.DepthCamera()) is true   # no unit: as it is
 
 
 @pytest.mark.parametrize("kw, field", [({"impl": "cuda"}, "impl"),

@@ -5,6 +5,7 @@
 #                                            # landscape_single landscape_single_coated
 #                                            # landscape_60 landscape_capsules throughput_capsules
 #                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
+#                                            # landscape_spread warp_landscape_spread (bench/agreement_spread.py)
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # warp_scaling_order warp_scaling_none warp_landscape_order warp_landscape_none
 #                                            # warp_throughput_<N>k_<none|order|all> (N thousand environments:
@@ -63,7 +64,8 @@ for job in "$@"; do
   throughput_16k) run throughput_16k 200 bench/env_throughput.py --json --batch 16384 --iters 1 ;;
   scaling) run scaling 240 bench/physics_scaling.py --json --batches 4096,16384,32768 --repeats 1 ;;
   compile) run compile 200 bench/compile_time.py --json --batch 1024 --motion default ;;
-  landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json ;;
+  landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json \
+           ${CAMERA:+--camera "$CAMERA"} ;;   # CAMERA: JSON overrides of the depth camera
   landscape_coated) run landscape_coated 160 bench/action_landscape.py --paper coated --physics both --closed-only --repeats 2 --json ;;
   landscape_plastic) run landscape_plastic 160 bench/action_landscape.py --paper plastic --physics both --closed-only --repeats 2 --json ;;
   landscape_thin) run landscape_thin 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
@@ -82,11 +84,16 @@ for job in "$@"; do
   warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
   warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
   warp_scaling_large) run warp_scaling_large 240 bench/physics_scaling.py --json --batches 32768,65536 --repeats 2 --impl warp ;;
-  warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json ;;
+  warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json \
+           ${CAMERA:+--camera "$CAMERA"} ;;
+  landscape_spread|warp_landscape_spread)   # the agreement over five calibration offsets 0.1 um apart
+         run $job 400 bench/agreement_spread.py --json --repeats 2 --z-offsets-um=-0.2,-0.1,0,0.1,0.2 \
+           $([[ $job == warp_* ]] && echo --impl warp) ;;
   warp_scaling_order|warp_scaling_none) run $job 200 bench/physics_scaling.py --json --batches 4096,16384 \
            --repeats 1 --impl warp --warp-determinism ${job#warp_scaling_} ;;
   warp_landscape_order|warp_landscape_none) run $job 200 bench/action_landscape.py --physics both \
-           --closed-only --repeats 2 --impl warp --warp-determinism ${job#warp_landscape_} --json ;;
+           --closed-only --repeats 2 --impl warp --warp-determinism ${job#warp_landscape_} --json \
+           ${CAMERA:+--camera "$CAMERA"} ;;
   warp_throughput_[0-9]*k_none|warp_throughput_[0-9]*k_order|warp_throughput_[0-9]*k_all)
          # warp_throughput_<thousands>k_<determinism>: the power of two nearest so many thousand
          # environments (8k 8,192, 65k 65,536); C MuJoCo beside it up to 16k, one timed call from 65k

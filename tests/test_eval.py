@@ -430,3 +430,39 @@ def test_solver_sensitivity_refuses_a_press_shift_it_cannot_apply(shift, capsys)
     with pytest.raises(SystemExit):
         script.main(["--press-shift-um", shift])
     assert "--press-shift-um must be finite and within 1000 um" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, why", [("0,0.1", "odd number"), ("-0.1,0,0.1,0.2", "odd number"),
+                                       ("0,0,0.1", "repeats"), ("a,b,c", "comma-separated"),
+                                       ("-0.1,0,nan", "finite"), ("-2000,0,1", "finite")])
+def test_agreement_spread_refuses_offsets_it_cannot_use(text, why, capsys):
+    """bench/agreement_spread.py names a bad --z-offsets-um before it builds anything."""
+    script = _bench("agreement_spread")
+    with pytest.raises(SystemExit):
+        script.main([f"--z-offsets-um={text}"])
+    assert why in capsys.readouterr().err
+
+
+def test_agreement_spread_refuses_landscape_flags_it_would_ignore(capsys):
+    script = _bench("agreement_spread")
+    with pytest.raises(SystemExit):
+        script.main(["--table", "--physics=c"])
+    assert "--physics, --table: not used here" in capsys.readouterr().err
+
+
+def test_agreement_spread_figures():
+    """Per-offset, self and median-outcome agreement from outcome classes: two actions of
+    four flip with the offset in MJX and one in C; the medians agree on all four."""
+    script = _bench("agreement_spread")
+    mjx = [np.array(v) for v in ([0, 1, 2, 1], [0, 1, 1, 1], [0, 0, 2, 1])]
+    c = [np.array(v) for v in ([0, 1, 2, 1], [0, 1, 2, 2], [0, 1, 2, 1])]
+    out = script.spread(mjx, c)
+    assert out["per_offset_agreement"] == [1.0, 0.5, 0.75]
+    assert out["agreement"] == {"min": 0.5, "mean": 0.75, "max": 1.0}
+    assert out["self_agreement"]["mjx"] == {"min": 0.5, "mean": pytest.approx(2 / 3)}
+    assert out["self_agreement"]["c"] == {"min": 0.75, "mean": pytest.approx(5 / 6)}
+    assert out["median_outcome_agreement"] == 1.0
+    assert out["unsettled_actions"] == {"mjx": 2, "c": 1, "either": 3}
+    # the middle offset parts on the last two actions, both unsettled
+    assert out["middle_offset_disagreements"] == {"all": 2, "unsettled_in_either": 2}
+    np.testing.assert_array_equal(script.outcome_class([0, 1, 3, 5]), [0, 1, 2, 2])

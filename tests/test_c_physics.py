@@ -218,6 +218,23 @@ def test_all_scenarios_run_and_depth_sees_the_stack(csim):
         assert abs(float(np.median(centre)) - float(expected)) < 1.5e-3
 
 
+def test_depth_readings_in_the_camera_unit():
+    """With a depth unit, C MuJoCo's swipe reports each noisy pixel on the unit's grid."""
+    import dataclasses
+
+    from flipbot_jax import depth as depth_lib
+
+    unit = 0.001
+    sim = cmujoco.CSimulator(dataclasses.replace(
+        SimConfig(), camera=depth_lib.DepthCamera(depth_unit_m=unit)))
+    p = scene.nominal_scene("book", papers.PRINTER, 0.0, depth_noise_std_m=0.0003)
+    _, _, obs, _, div = sim.swipe([p], np.random.default_rng(0))
+    assert not div.any()
+    steps = obs["depth"][0] / unit
+    np.testing.assert_allclose(steps, np.round(steps), rtol=0, atol=1e-3)   # float32 obs
+    assert len(np.unique(obs["depth"][0])) > 1
+
+
 def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
     acts = coarse_closing_actions()
     p = scene.nominal_scene("single", papers.PRINTER, 0.0)

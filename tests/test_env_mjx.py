@@ -174,6 +174,35 @@ def test_depth_cast_in_chunks_equals_every_ray_at_once(env):
     np.testing.assert_array_equal(chunked, at_once)
 
 
+def test_look_reports_depth_in_the_camera_unit_and_plans_from_it(env):
+    """With a depth unit, the swipe's look reports every (noisy) pixel on the unit's grid and
+    plans the touch from that rounded crop, as C MuJoCo's swipe does (test_c_physics.py)."""
+    from mujoco import mjx
+
+    from flipbot_jax import depth as depth_lib
+    from flipbot_jax import swipe as swipe_lib
+
+    unit = 0.001
+    sim = Simulator(dataclasses.replace(env.sim.cfg,
+                                        camera=depth_lib.DepthCamera(depth_unit_m=unit)))
+    p = jax.tree.map(jnp.asarray, scene.nominal_scene("book", papers.PRINTER, 0.0,
+                                                      depth_noise_std_m=0.0003))
+
+    def look(p, key):
+        m = sim.scene_model(p)
+        return swipe_lib.look(sim, m, p, mjx.forward(m, sim.initial_data(m, p)), key)
+
+    depth, touch, _ = jax.jit(look)(p, jax.random.PRNGKey(0))
+    depth = np.asarray(depth)
+    steps = depth / unit
+    np.testing.assert_allclose(steps, np.round(steps), rtol=0, atol=1e-3)
+    assert np.ptp(depth) >= unit                           # the crop sees the stack's edge
+    surface = depth_lib.surface_estimate(depth, sim.cfg.camera)
+    want, _ = schedule.swipe_controls(surface, sim.cfg.geometry.pad_radius_m, np.zeros(2),
+                                      sim.cfg.motion)
+    np.testing.assert_allclose(np.asarray(touch), want, rtol=0, atol=1e-6)
+
+
 def _eqns(jaxpr):
     """Every equation of a jaxpr and of the jaxprs inside it (scan bodies, cond branches)."""
     for e in jaxpr.eqns:

@@ -189,6 +189,12 @@ def crossed_by_outcome(moved, crossed):
             for name, mask in outcome_masks(moved)}
 
 
+def outcome_class(moved) -> np.ndarray:
+    """Each action's outcome as compared between runs: 0 none (dropped counts as none), 1 one,
+    2 several."""
+    return np.clip(np.asarray(moved), 0, 2)
+
+
 def outcome_masks(moved):
     """(name, mask) for none / one / several (dropped counts as none)."""
     return (("none", moved == 0), ("one", moved == 1), ("several", moved >= 2))
@@ -274,7 +280,7 @@ def one_landscape(args, scenario, paper, tilt):
     result["best_action"] = result["mjx" if "mjx" in runs else "c"]["best_action"]
     if len(runs) == 2:
         mjx_moved, c_moved = runs["mjx"]["moved"], runs["c"]["moved"]
-        same = mjx_moved.clip(0, 2) == c_moved.clip(0, 2)   # same outcome: none / one / several
+        same = outcome_class(mjx_moved) == outcome_class(c_moved)
         result["agreement"] = float(same.mean())
         result["agreement_exact_count"] = float((mjx_moved == c_moved).mean())
         result["disagreements"] = [{"action": values[i].tolist(),   # grid values (mm, deg, close)

@@ -55,11 +55,6 @@ def parse_offsets(text: str) -> list[float]:
     return sorted(offsets)
 
 
-def outcome_class(moved) -> np.ndarray:
-    """0 none (dropped counts as none), 1 one, 2 several."""
-    return np.clip(np.asarray(moved), 0, 2)
-
-
 def pairwise_agreement(classes: list[np.ndarray]) -> dict:
     pairs = [float((a == b).mean()) for a, b in itertools.combinations(classes, 2)]
     return {"min": min(pairs), "mean": float(np.mean(pairs))}
@@ -79,14 +74,14 @@ def spread(classes_mjx: list[np.ndarray], classes_c: list[np.ndarray]) -> dict:
     med_c = np.median(np.stack(classes_c), axis=0)
     middle = len(classes_c) // 2
     parted = classes_mjx[middle] != classes_c[middle]
-    either = unsettled(classes_mjx) | unsettled(classes_c)
+    unsettled_mjx, unsettled_c = unsettled(classes_mjx), unsettled(classes_c)
+    either = unsettled_mjx | unsettled_c
     return {"agreement": {"min": min(per), "mean": float(np.mean(per)), "max": max(per)},
             "self_agreement": {"mjx": pairwise_agreement(classes_mjx),
                                "c": pairwise_agreement(classes_c)},
             "median_outcome_agreement": float((med_mjx == med_c).mean()),
             "per_offset_agreement": per,
-            "unsettled_actions": {"mjx": int(unsettled(classes_mjx).sum()),
-                                  "c": int(unsettled(classes_c).sum()),
+            "unsettled_actions": {"mjx": int(unsettled_mjx.sum()), "c": int(unsettled_c.sum()),
                                   "either": int(either.sum())},
             "middle_offset_disagreements": {"all": int(parted.sum()),
                                             "unsettled_in_either": int((parted & either).sum())}}
@@ -124,8 +119,8 @@ def main(argv=None):
         m = landscape.landscape_mjx(sim_cfg, scene, actions, opts.repeats)
         c = landscape.landscape_c(sim_cfg, scene, actions, opts.c_iterations,
                                   opts.c_ls_iterations, solver=opts.c_solver)
-        classes_mjx.append(outcome_class(m["moved"]))
-        classes_c.append(outcome_class(c["moved"]))
+        classes_mjx.append(landscape.outcome_class(m["moved"]))
+        classes_c.append(landscape.outcome_class(c["moved"]))
         runs.append({"z_offset_um": um,
                      "agreement": float((classes_mjx[-1] == classes_c[-1]).mean()),
                      "mjx_counts": landscape.summarise(values, m["moved"])[0],

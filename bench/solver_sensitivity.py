@@ -62,7 +62,7 @@ def main(argv=None):
     runs = []
     for (iterations, ls), acts in zip(settings, (actions, shifted)):
         r = landscape.landscape_c(sim_cfg, scene, acts, iterations, ls)
-        runs.append(dict(moved=r["moved"].clip(0, 2), drag=r["final_drag_m"][:, :2],
+        runs.append(dict(moved=landscape.outcome_class(r["moved"]), drag=r["final_drag_m"][:, :2],
                          wall_s=r["wall_s"]))
     a, b = runs
     differ = a["moved"] != b["moved"]

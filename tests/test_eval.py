@@ -465,4 +465,5 @@ def test_agreement_spread_figures():
     assert out["unsettled_actions"] == {"mjx": 2, "c": 1, "either": 3}
     # the middle offset parts on the last two actions, both unsettled
     assert out["middle_offset_disagreements"] == {"all": 2, "unsettled_in_either": 2}
-    np.testing.assert_array_equal(script.outcome_class([0, 1, 3, 5]), [0, 1, 2, 2])
+    np.testing.assert_array_equal(_bench("action_landscape").outcome_class([0, 1, 3, 5]),
+                                  [0, 1, 2, 2])

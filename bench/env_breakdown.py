@@ -8,6 +8,12 @@ At one batch size, each part is its own jitted program over the batch, timed aft
            `--swipe-program` says (two rollouts around the look, or one scan with the look a
            conditional inside it: SimConfig.swipe_program);
   swipe_state  the same, returning the physics state and the observation, not the whole data;
+  settle / settle_data  the swipe's settle alone (its rollout from rest), returning a number
+           made of every step's F/T reading and the final qpos, or the whole data;
+  settle_ft_mean  the settle returning the F/T mean over its tare window, summed in the
+           scan's carry (as the swipe does since 2026-12-22), and the final qpos;
+  touch / touch_data    the swipe's touch alone (its rollout from the settled state, to the
+           surface its look planned; both computed before the timing), the same two ways;
   attempt  move, push, close, hold from the post-swipe states, and the count;
   physics  the same number of physics steps as swipe + attempt, one scan, no ray cast
            (what bench/physics_scaling.py times);
@@ -34,7 +40,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from arglists import add_impl_flags, impl_config  # noqa: E402
 from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
-PARTS = ("depth", "swipe", "swipe_state", "attempt", "physics", "step")
+PARTS = ("depth", "swipe", "swipe_state", "settle", "settle_data", "settle_ft_mean", "touch",
+         "touch_data", "attempt", "physics", "step")
 
 
 def main(argv=None):
@@ -53,9 +60,12 @@ def main(argv=None):
         raise SystemExit("--batch and --repeats must be positive")
 
     import jax
+    import jax.numpy as jnp
 
+    from flipbot_jax import schedule
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import SimConfig
+    from flipbot_jax.swipe import look
     from physics_scaling import whole_attempt_physics
 
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
@@ -81,6 +91,38 @@ def main(argv=None):
         d = sw.data
         return d.qpos, d.qvel, d.act, d.qacc_warmstart, sw.obs, sw.end_pose, sw.diverged
 
+    def settled(sc, ft_window=None):
+        m = sim.scene_model(sc)
+        return sim.rollout(m, sim.initial_data(m, sc), schedule.settle_controls(motion, jnp),
+                           ft_window=ft_window)
+
+    def summary(run):   # a number that keeps the rollout's F/T and final state in the program
+        return jnp.sum(run.ft) + jnp.sum(run.data.qpos)
+
+    def settle(s):
+        return jax.vmap(lambda sc: summary(settled(sc)))(s.scene)
+
+    def settle_ft_mean(s):
+        return jax.vmap(lambda sc: summary(settled(sc, motion.tare_window())))(s.scene)
+
+    def settle_data(s):
+        return jax.vmap(lambda sc: settled(sc).data)(s.scene)
+
+    def touch_inputs(s):   # the settled state and the touch its look planned
+        def one(sc, key):
+            d = settled(sc).data
+            return d, look(sim, sim.scene_model(sc), sc, d, key)[1]
+        return jax.vmap(one)(s.scene, jax.random.split(jax.random.PRNGKey(3), args.batch))
+
+    def touched(sc, d, ctrls):
+        return sim.rollout(sim.scene_model(sc), d, ctrls)
+
+    def touch(s, d, ctrls):
+        return jax.vmap(lambda *a: summary(touched(*a)))(s.scene, d, ctrls)
+
+    def touch_data(s, d, ctrls):
+        return jax.vmap(lambda *a: touched(*a).data)(s.scene, d, ctrls)
+
     def attempts(s, a):   # the outcome only: the next scene it also draws is left out
         return jax.vmap(lambda si, ai: env._attempt(si, ai, None)[0])(s, a)
 
@@ -88,9 +130,16 @@ def main(argv=None):
         n = motion.attempt_steps
         return jax.vmap(lambda sc, ai: whole_attempt_physics(env, sc, ai, n))(s.scene, a)
 
+    touch_args = ((state, *jax.block_until_ready(jax.jit(touch_inputs)(state)))
+                  if {"touch", "touch_data"} & set(parts) else None)
     programs = {"depth": (depth, (state,), 0),
                 "swipe": (swipe, (state,), motion.settle_steps + motion.swipe_steps),
                 "swipe_state": (swipe_state, (state,), motion.settle_steps + motion.swipe_steps),
+                "settle": (settle, (state,), motion.settle_steps),
+                "settle_data": (settle_data, (state,), motion.settle_steps),
+                "settle_ft_mean": (settle_ft_mean, (state,), motion.settle_steps),
+                "touch": (touch, touch_args, motion.swipe_steps),
+                "touch_data": (touch_data, touch_args, motion.swipe_steps),
                 "attempt": (attempts, (state, actions), motion.act_steps),
                 "physics": (physics, (state, actions), motion.attempt_steps),
                 "step": (env.batch_step, (state, actions), motion.attempt_steps)}

@@ -14,6 +14,7 @@
 #                                            # captures per call, graphs kept, staged capture)
 #                                            # warp_swipe_output_8k warp_swipe_output_32k warp_attempt_hlo_8k
 #                                            # warp_swipe_hlo_8k warp_swipe_split_8k warp_swipe_split_32k
+#                                            # warp_swipe_parts_8k warp_swipe_ft_8k
 #                                            # (why the swipe's steps are slow, why the attempt's steps met
 #                                            # new buffer addresses)
 #                                            # (Warp with fewer determinism guarantees)
@@ -120,6 +121,12 @@ for job in "$@"; do
          for layout in one_scan two_rollouts; do
            run ${job}_$layout 200 bench/env_breakdown.py --json --batch $batch --impl warp \
              --warp-determinism none --parts swipe,attempt --swipe-program $layout; done ;;
+  warp_swipe_parts_8k)   # the swipe's settle and touch apart, each returning a number or the data
+         run $job 400 bench/env_breakdown.py --json --batch 8192 --impl warp --warp-determinism none \
+           --parts settle,settle_data,touch,touch_data,swipe,attempt,physics ;;
+  warp_swipe_ft_8k)   # the settle recording every step's F/T, or summing its window in the carry
+         run $job 300 bench/env_breakdown.py --json --batch 8192 --impl warp --warp-determinism none \
+           --parts settle,settle_ft_mean,swipe,attempt ;;
   warp_attempt_hlo_8k|warp_swipe_hlo_8k)   # the program as XLA compiled it for the GPU, packed
          part=${job#warp_}; part=${part%_hlo_8k}; [[ $part == swipe ]] && part=swipe_state
          XLA_FLAGS="--xla_dump_to=/tmp/hlo_$part --xla_dump_hlo_as_text --xla_dump_hlo_module_re=.*$part.*" \

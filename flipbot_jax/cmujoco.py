@@ -118,7 +118,7 @@ class CSimulator:
         start, stop = motion.ft_window()
         ft = sens[:, start:stop, :6].mean(axis=1)
         if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
-            ft = ft - sens_free[:, -motion.ft_average_steps:, :6].mean(axis=1)
+            ft = ft - sens_free[:, slice(*motion.tare_window()), :6].mean(axis=1)
         ft = ft + np.array([float(p.ft_noise_std) for p in scenes])[:, None] * scale * \
             rng.standard_normal(ft.shape)
         diverged = np.array([self.diverged(m, s) for m, s in zip(models, states)])

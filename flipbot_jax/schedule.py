@@ -72,6 +72,11 @@ class MotionConfig:
             start = self.swipe_steps - self.ft_average_steps
         return start, start + self.ft_average_steps
 
+    def tare_window(self) -> tuple[int, int]:
+        """[start, stop) of the settle's physics steps whose free-air F/T readings the tare
+        averages: the end of the hover (all of it if the hover is shorter)."""
+        return max(0, self.settle_steps - self.ft_average_steps), self.settle_steps
+
     @property
     def act_steps(self) -> int:
         return self.move_steps + self.flex_steps + self.hold_steps

@@ -56,8 +56,9 @@ class SimConfig:
     warp_graph_cache: int = 32   # at least Warp's own; the largest asked for holds process-wide
     # how the swipe's program is laid out (SWIPE_PROGRAMS): "one_scan" (settle and touch in
     # one scan, the look a conditional at the settle's end: the step is compiled once),
-    # "two_rollouts" (settle, look, touch: no conditional inside a scan) or "auto", which is
-    # two_rollouts on Warp and one_scan on the JAX pipeline. On Warp both give the same
+    # "two_rollouts" (settle, look, touch: no conditional inside a scan, and each rollout sums
+    # its F/T window in its carry, which made Warp's swipe 2.2x faster on a GPU) or "auto",
+    # which is two_rollouts on Warp and one_scan on the JAX pipeline. On Warp both give the same
     # physics; the JAX pipeline's float32 state depends on how its program is compiled
     # (BENCHMARKS.md, "Two things the GPU compiler did to Warp's step")
     swipe_program: str = "auto"
@@ -245,7 +246,8 @@ class Rollout(NamedTuple):
     """What `Simulator.rollout` returns: the final data and a record of each step."""
 
     data: mjx.Data
-    ft: jax.Array                  # (T, 6) F/T after each step (N, N*m, sensor frame)
+    ft: jax.Array                  # (T, 6) F/T after each step (N, N*m, sensor frame), or
+                                   # (6,) their mean over `ft_window` where one was given
     drag: jax.Array                # (T, K) each sheet's drag towards the spine (m)
 
 
@@ -304,7 +306,8 @@ class Simulator:
         return d.replace(qpos=qpos, ctrl=schedule.hover_pose(self.cfg.motion, jnp))
 
     # --- rollouts --------------------------------------------------------------------------
-    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array) -> Rollout:
+    def rollout(self, m: mjx.Model, d: mjx.Data, ctrls: jax.Array,
+                ft_window: tuple[int, int] | None = None) -> Rollout:
         """Step through (T, 3) actuator targets, from `d` with the first of them.
 
         Each step's target reaches the step through the scan's carry (set at the end of the
@@ -313,18 +316,43 @@ class Simulator:
         replays a captured CUDA graph only for the addresses it was captured with, then
         recorded the step again at every one of an attempt's 360 steps (BENCHMARKS.md). The
         physics is the same either way.
+
+        ft_window: [start, stop) steps whose F/T readings are summed in the scan's carry;
+        `Rollout.ft` is then their (6,) mean. Without it every step's reading is recorded:
+        on a GPU a Warp step whose reading a scan recorded cost 2.3x one whose reading it
+        did not (BENCHMARKS.md). The physics is the same either way.
         """
-
-        def body(d, c_next):
-            d = mjx.step(m, d)
-            return d.replace(ctrl=c_next), (d.sensordata[:6], self.drag(d.xpos))
-
         if ctrls.ndim != 2 or ctrls.shape[0] == 0:
             raise ValueError(f"rollout controls must be (T >= 1, nu), got shape {ctrls.shape}")
+        n = ctrls.shape[0]
         following = jnp.concatenate([ctrls[1:], ctrls[-1:]])
+        if ft_window is None:
+            def body(d, c_next):
+                d = mjx.step(m, d)
+                return d.replace(ctrl=c_next), (d.sensordata[:6], self.drag(d.xpos))
+
+            with jax.named_scope("physics_rollout"):
+                d, (ft, drag) = jax.lax.scan(body, d.replace(ctrl=ctrls[0]), following)
+            return Rollout(data=d, ft=ft, drag=drag)
+
+        start, stop = ft_window
+        if not 0 <= start < stop <= n:
+            raise ValueError(f"rollout ft_window must be [start, stop) within its {n} steps, "
+                             f"got {ft_window}")
+
+        def summing_body(carry, xs):
+            d, ft_sum = carry
+            c_next, t = xs
+            d = mjx.step(m, d)
+            reading = d.sensordata[:6]
+            ft_sum = ft_sum + jnp.where((t >= start) & (t < stop), reading, 0.0)
+            return (d.replace(ctrl=c_next), ft_sum), self.drag(d.xpos)
+
+        zero = jnp.zeros(6, d.sensordata.dtype)
         with jax.named_scope("physics_rollout"):
-            d, (ft, drag) = jax.lax.scan(body, d.replace(ctrl=ctrls[0]), following)
-        return Rollout(data=d, ft=ft, drag=drag)
+            (d, ft_sum), drag = jax.lax.scan(summing_body, (d.replace(ctrl=ctrls[0]), zero),
+                                             (following, jnp.arange(n)))
+        return Rollout(data=d, ft=ft_sum / (stop - start), drag=drag)
 
     def drag(self, xpos):
         """(K,) how far each sheet's outer link was dragged towards the spine (m)."""

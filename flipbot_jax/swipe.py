@@ -66,10 +66,8 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
     else:
         d, depth, end_pose, ft_free, ft = _swipe_one_scan(sim, m, p, d_rest, key_depth)
 
-    start, stop = motion.ft_window()
-    ft = ft[start:stop].mean(axis=0)
     if motion.ft_tare:   # the free-air reading (gravity on the fingers) is zeroed
-        ft = ft - ft_free[-motion.ft_average_steps:].mean(axis=0)
+        ft = ft - ft_free
     ft_scale = jnp.asarray([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
     ft = ft + p.ft_noise_std * ft_scale * jax.random.normal(key_ft, (6,))
 
@@ -82,13 +80,16 @@ def swipe(sim: Simulator, m: mjx.Model, p: SceneParams, key: jax.Array) -> Swipe
 def _swipe_two_rollouts(sim: Simulator, m: mjx.Model, p: SceneParams, d_rest: mjx.Data,
                         key_depth: jax.Array):
     """The settle's rollout, the look at the settled stack, the touch's rollout: (final data,
-    depth, end pose, the settle's and the touch's F/T readings). No conditional inside a
-    scan: on a GPU each step of the one-scan swipe cost about 2.3x an attempt step on MuJoCo
-    Warp, and the conditional in its scan is the suspect (not yet timed apart; BENCHMARKS.md);
-    the program holds the step once more."""
-    settled = sim.rollout(m, d_rest, schedule.settle_controls(sim.cfg.motion, jnp))
+    depth, end pose, the free-air F/T mean at the end of the settle, the touch's F/T mean over
+    its window). No conditional inside a scan, and each rollout sums its window's F/T in its
+    carry rather than recording every step's reading: on a GPU a MuJoCo Warp step whose
+    reading a scan recorded cost 2.3x one whose reading it did not (BENCHMARKS.md). The
+    program holds the step once more than the one scan."""
+    motion = sim.cfg.motion
+    settled = sim.rollout(m, d_rest, schedule.settle_controls(motion, jnp),
+                          ft_window=motion.tare_window())
     depth, touch, end_pose = look(sim, m, p, settled.data, key_depth)
-    touched = sim.rollout(m, settled.data, touch)
+    touched = sim.rollout(m, settled.data, touch, ft_window=motion.ft_window())
     return touched.data, depth, end_pose, settled.ft, touched.ft
 
 
@@ -124,4 +125,6 @@ def _swipe_one_scan(sim: Simulator, m: mjx.Model, p: SceneParams, d_rest: mjx.Da
     with jax.named_scope("physics_rollout"):
         (d, (depth, _, end_pose)), readings = jax.lax.scan(
             body, (d_rest, unplanned), jnp.arange(n_settle + n_swipe))
-    return d, depth, end_pose, readings[:n_settle], readings[n_settle:]
+    free, sensed = slice(*motion.tare_window()), slice(*motion.ft_window())
+    return (d, depth, end_pose, readings[:n_settle][free].mean(axis=0),
+            readings[n_settle:][sensed].mean(axis=0))

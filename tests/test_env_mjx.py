@@ -244,9 +244,9 @@ def _swipe_scans(sim, p):
 def test_swipe_in_two_rollouts_has_no_conditional_in_a_scan(env):
     """Laid out as two rollouts (Warp's default, `SimConfig.swipe_program`), the swipe steps
     through the settle and the touch in two scans of their lengths, neither holding a
-    conditional beyond the physics step's own: on a GPU a step of the one-scan swipe, whose
-    scan holds the look's conditional, cost about 2.3x an attempt step on MuJoCo Warp
-    (BENCHMARKS.md). On Warp both layouts give the same physics (tests/test_warp.py)."""
+    conditional beyond the physics step's own (on a GPU it was no faster for that alone: the
+    F/T its scans recorded at every step was what cost, the next tests). On Warp both layouts
+    give the same physics (tests/test_warp.py)."""
     assert SimConfig(impl="warp").swipe_in_two_rollouts
     assert not SimConfig(impl="jax").swipe_in_two_rollouts
     sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="two_rollouts"))
@@ -288,3 +288,39 @@ def test_rollout_hands_the_step_its_control_through_the_carry(env):
     users = [e for e in body.eqns if any(v in xs for v in e.invars)]
     assert not users, [e.primitive.name for e in users]
     assert set(xs) <= set(body.outvars[:n_carry])
+
+
+def test_rollout_window_mean_of_readings_summed_in_its_carry(env):
+    """With `ft_window` a rollout returns the mean F/T of those steps, summed in the scan's
+    carry, the same mean as the readings it records without one; the physics is the same."""
+    sim = env.sim
+    p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
+    m = sim.scene_model(p)
+    d = sim.initial_data(m, p)
+    ctrls = jnp.asarray(schedule.settle_controls(SHORT, np))
+    recorded = jax.jit(lambda c: sim.rollout(m, d, c))(ctrls)
+    summed = jax.jit(lambda c: sim.rollout(m, d, c, ft_window=(5, 12)))(ctrls)
+    assert summed.ft.shape == (6,) and recorded.ft.shape == (len(ctrls), 6)
+    np.testing.assert_allclose(np.asarray(summed.ft), np.asarray(recorded.ft[5:12]).mean(0),
+                               rtol=1e-5, atol=1e-6)
+    assert np.abs(np.asarray(recorded.ft[5:12])).max() > 1e-3   # a window that reads something
+    np.testing.assert_allclose(np.asarray(summed.data.qpos), np.asarray(recorded.data.qpos),
+                               rtol=0, atol=1e-6)
+    for bad in ((0, 0), (-1, 3), (3, len(ctrls) + 1)):
+        with pytest.raises(ValueError, match="ft_window"):
+            sim.rollout(m, d, ctrls, ft_window=bad)
+
+
+def test_swipe_in_two_rollouts_records_no_reading_per_step(env):
+    """The two-rollout swipe (Warp's default) averages its F/T windows in its scans' carries:
+    neither scan records a (steps, 6) reading. On a GPU a MuJoCo Warp step whose reading a
+    scan recorded cost 2.3x one whose reading it did not, and the swipe ran 2.2x faster
+    without (BENCHMARKS.md)."""
+    sim = Simulator(dataclasses.replace(env.sim.cfg, swipe_program="two_rollouts"))
+    p = jax.tree.map(lambda x: x[0], fixed_scenes([("book", "printer", 0.0)]))
+    motion = sim.cfg.motion
+    scans = _swipe_scans(sim, p)
+    for steps in (motion.settle_steps, motion.swipe_steps):
+        (scan,) = scans[steps]
+        ys = [v.aval.shape for v in scan.outvars[scan.params["num_carry"]:]]
+        assert ys and not any(s[-1:] == (6,) for s in ys), (steps, ys)

@@ -418,6 +418,9 @@ def test_contact_points_meet_the_beds_alike_in_c_and_mjx():
 def test_swipe_schedule_dwell_and_ft_window():
     default = schedule.MotionConfig()
     assert default.ft_window() == (default.swipe_steps - 10, default.swipe_steps)
+    assert default.tare_window() == (default.settle_steps - 10, default.settle_steps)
+    untared = schedule.MotionConfig(ft_tare=False, settle_steps=5)   # a hover shorter than 10
+    assert untared.tare_window() == (0, 5)
     dwell = schedule.MotionConfig(dwell_steps=7)
     ctrls, end = schedule.swipe_controls(0.01, 0.008, np.zeros(2), dwell)
     assert ctrls.shape == (dwell.swipe_steps, 3)

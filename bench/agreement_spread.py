@@ -3,6 +3,7 @@ moves by a fraction of a micrometre? Both physics, every closing grid action, on
 
     python bench/agreement_spread.py --json [--z-offsets-um=-0.1,0,0.1] [landscape flags]
     python bench/agreement_spread.py --json --impl warp --scenario book --paper printer
+    python bench/agreement_spread.py --json --c-only [--geometry '{"contact_timeconst_s": 0.004}']
 
 The offset is the scene's `pad_offset_m[1]` (the gripper's calibration error in z, a traced
 scene parameter), so the whole swipe and attempt sit that much higher in both physics and one
@@ -18,6 +19,10 @@ outcome a sub-micrometre shift decides; `unsettled_actions`, those whose outcome
 same at every offset, in each physics; and of the middle offset's disagreements, how many are
 unsettled in either physics. `runs` holds each offset's outcomes (sheets moved, action order
 of `action_values`).
+
+`--c-only` runs C MuJoCo alone (seconds an offset) and prints its self agreement and unsettled
+actions: how sharp a model's band edges are, for comparing models (the landscape's
+`--geometry`, `--physics-config`, `--motion` overrides) before any MJX run.
 """
 
 from __future__ import annotations
@@ -66,6 +71,12 @@ def unsettled(classes: list[np.ndarray]) -> np.ndarray:
     return (stacked != stacked[:1]).any(axis=0)
 
 
+def self_spread(classes: list[np.ndarray]) -> dict:
+    """One physics against itself over the offsets: pairwise agreement and unsettled actions."""
+    return {"self_agreement": pairwise_agreement(classes),
+            "unsettled_actions": int(unsettled(classes).sum())}
+
+
 def spread(classes_mjx: list[np.ndarray], classes_c: list[np.ndarray]) -> dict:
     """The figures of the module docstring from each offset's outcome classes (the middle
     offset's run is the one whose disagreements are broken down)."""
@@ -90,6 +101,7 @@ def spread(classes_mjx: list[np.ndarray], classes_c: list[np.ndarray]) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], add_help=False)
     ap.add_argument("--z-offsets-um", default="-0.1,0,0.1")
+    ap.add_argument("--c-only", action="store_true")
     ap.add_argument("-h", "--help", action="store_true")
     args, rest = ap.parse_known_args(argv)
     if args.help:
@@ -113,6 +125,8 @@ def main(argv=None):
     sim_cfg = impl_config(landscape.make_sim_config(opts), opts, len(values) * opts.repeats)
     base = nominal_scene(opts.scenario, load_paper(opts.paper), opts.tilt, page=opts.page)
     actions = grid.physical(values)
+    if args.c_only:
+        return c_self_spread(landscape, opts, sim_cfg, base, actions, values, offsets)
     runs, classes_mjx, classes_c = [], [], []
     for um in offsets:
         scene = base.replace(pad_offset_m=base.pad_offset_m + [0.0, um * 1e-6])
@@ -136,6 +150,27 @@ def main(argv=None):
            **spread(classes_mjx, classes_c), "action_values": values.tolist(),
            "device": m["device"],
            "settings": landscape.solver_settings(opts)}
+    print(json.dumps(out) if opts.json else json.dumps(out, indent=1))
+
+
+def c_self_spread(landscape, opts, sim_cfg, base, actions, values, offsets):
+    """`--c-only`: C MuJoCo against itself over the offsets."""
+    runs, classes = [], []
+    for um in offsets:
+        scene = base.replace(pad_offset_m=base.pad_offset_m + [0.0, um * 1e-6])
+        c = landscape.landscape_c(sim_cfg, scene, actions, opts.c_iterations,
+                                  opts.c_ls_iterations, solver=opts.c_solver)
+        classes.append(landscape.outcome_class(c["moved"]))
+        runs.append({"z_offset_um": um, "c_counts": landscape.summarise(values, c["moved"])[0],
+                     "c_diverged": c["diverged"], "c_wall_s": round(c["wall_s"], 2),
+                     "c_moved": c["moved"].tolist()})
+        print(f"z offset {um:+g} um: C {runs[-1]['c_counts']}", file=sys.stderr, flush=True)
+    own = self_spread(classes)
+    out = {"scenario": opts.scenario, "paper": opts.paper, "tilt": opts.tilt,
+           "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs,
+           "self_agreement": {"c": own["self_agreement"]},
+           "unsettled_actions": {"c": own["unsettled_actions"]},
+           "action_values": values.tolist(), "settings": landscape.solver_settings(opts)}
     print(json.dumps(out) if opts.json else json.dumps(out, indent=1))
 
 

@@ -4,6 +4,7 @@ implementation (JAX pipeline or MuJoCo Warp) a benchmark runs on."""
 from __future__ import annotations
 
 import dataclasses
+import json
 
 
 def int_list(text: str, flag: str, minimum: int) -> list[int]:
@@ -42,3 +43,20 @@ def impl_config(sim_cfg, args, max_batch: int):
                                warp_determinism=args.warp_determinism,
                                warp_graph_mode=args.warp_graph_mode,
                                swipe_program=args.swipe_program, **graphs)
+
+
+def with_geometry(sim_cfg, text: str):
+    """sim_cfg with its StackGeometry fields replaced by the JSON object `text` (--geometry,
+    e.g. '{"n_links": 8}'); SystemExit naming the flag for bad JSON or an unknown field, and
+    StackGeometry names a bad value."""
+    try:
+        fields = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise SystemExit(f"--geometry must be a JSON object, got {text!r} ({e})") from None
+    if not isinstance(fields, dict):
+        raise SystemExit(f"--geometry must be a JSON object, got {text!r}")
+    known = {f.name for f in dataclasses.fields(sim_cfg.geometry)}
+    unknown = sorted(set(fields) - known)
+    if unknown:
+        raise SystemExit(f"--geometry: unknown StackGeometry field(s) {unknown}")
+    return dataclasses.replace(sim_cfg, geometry=dataclasses.replace(sim_cfg.geometry, **fields))

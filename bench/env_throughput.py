@@ -1,6 +1,7 @@
 """Throughput of the MJX environment (complete swipe + attempt) and of C MuJoCo on the CPU.
 
     python bench/env_throughput.py --json [--batch 4096] [--iters 3] [--x64]
+        [--geometry '{"n_links": 8}']
 
 Prints one JSON line: device, batch, physics_steps_per_s, attempts_per_s, compile_s, and
 c_mujoco_steps_per_s for the same MJCF in C MuJoCo on all CPU cores (`mujoco.rollout`); on
@@ -20,7 +21,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from arglists import add_impl_flags, impl_config  # noqa: E402
+from arglists import add_impl_flags, impl_config, with_geometry  # noqa: E402
 from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
 
@@ -34,6 +35,8 @@ def main(argv=None):
     ap.add_argument("--c-batch", type=int, default=None, help="C MuJoCo attempts (default 8/core)")
     ap.add_argument("--skip-c", action="store_true")
     ap.add_argument("--physics-variant", default="default", help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (default, ft_contact, ...)")
+    ap.add_argument("--geometry", default="{}",
+                    help="JSON overrides of the variant's StackGeometry, e.g. '{\"n_links\": 8}'")
     add_impl_flags(ap)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -47,8 +50,8 @@ def main(argv=None):
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import physics_variant
 
-    sim_cfg = physics_variant(args.physics_variant).with_solver(args.iterations,
-                                                                args.ls_iterations)
+    sim_cfg = with_geometry(physics_variant(args.physics_variant), args.geometry)
+    sim_cfg = sim_cfg.with_solver(args.iterations, args.ls_iterations)
     sim_cfg = impl_config(sim_cfg, args, args.batch)
     scenes = SceneDistribution(scenarios=("book", "box", "single"),
                                papers=("printer", "coated", "plastic"),
@@ -84,6 +87,7 @@ def main(argv=None):
         "solver_iterations": sim_cfg.geometry.solver_iterations,
         "ls_iterations": sim_cfg.geometry.ls_iterations,
         "physics_variant": args.physics_variant,
+        "geometry_overrides": json.loads(args.geometry),
         "impl": args.impl,
         "warp_determinism": args.warp_determinism,
         "warp_graph_mode": sim_cfg.warp_graph_mode,

@@ -20,6 +20,9 @@
 #                                            # (Warp with fewer determinism guarantees)
 #                                            # (MuJoCo Warp: needs warp-lang; its jobs run without JAX's preallocation,
 #                                            # since Warp allocates its own GPU memory beside JAX's pool)
+# GEOMETRY (JSON overrides of the StackGeometry, e.g. '{"n_links": 8}') reaches the throughput,
+# landscape and spread jobs: throughput warp_throughput* landscape warp_landscape*
+# landscape_spread warp_landscape_spread.
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads), each book or box as $SEGMENTS page ranges
 # side by side (default 6).
@@ -36,6 +39,7 @@ run() {   # name, time limit (s), command...
   timeout "$limit" python3 "$@" > "$out/$name.json" 2>> "$log"
   echo "== $name rc=$? $(date -u +%T)" >> "$log"
 }
+geometry=(); [[ -n ${GEOMETRY:-} ]] && geometry=(--geometry "$GEOMETRY")
 have_warp=   # asked once, at the first Warp job (warp-lang: bench/warp_pieces.sh)
 prealloc=${XLA_PYTHON_CLIENT_PREALLOCATE:-true}
 for job in "$@"; do
@@ -59,14 +63,14 @@ for job in "$@"; do
          [ -s "$out/$job/table.csv" ] && rm -f "$out/$job.json" ;;
   sweep) run sweep 420 bench/sweep_speed.py --json --preset gpu --members 32 --set num_envs=32 \
            --set gradient_steps=64 --set iterations=6 --set learning_starts=64 --set buffer_size=16384 ;;   # 32 buffers must fit
-  throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 ;;
+  throughput) run throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 "${geometry[@]}" ;;
   throughput_capsules) run throughput_capsules 220 bench/env_throughput.py --json --batch 4096 --iters 2 \
            --physics-variant capsule_contacts ;;
   throughput_16k) run throughput_16k 200 bench/env_throughput.py --json --batch 16384 --iters 1 ;;
   scaling) run scaling 240 bench/physics_scaling.py --json --batches 4096,16384,32768 --repeats 1 ;;
   compile) run compile 200 bench/compile_time.py --json --batch 1024 --motion default ;;
   landscape) run landscape 160 bench/action_landscape.py --physics both --closed-only --repeats 2 --json \
-           ${CAMERA:+--camera "$CAMERA"} ;;   # CAMERA: JSON overrides of the depth camera
+           ${CAMERA:+--camera "$CAMERA"} "${geometry[@]}" ;;   # CAMERA: JSON overrides of the depth camera
   landscape_coated) run landscape_coated 160 bench/action_landscape.py --paper coated --physics both --closed-only --repeats 2 --json ;;
   landscape_plastic) run landscape_plastic 160 bench/action_landscape.py --paper plastic --physics both --closed-only --repeats 2 --json ;;
   landscape_thin) run landscape_thin 160 bench/action_landscape.py --physics both --closed-only --repeats 2 \
@@ -82,26 +86,28 @@ for job in "$@"; do
   landscape_capsules) run landscape_capsules 160 bench/action_landscape.py --physics both --closed-only \
            --repeats 2 --physics-variant capsule_contacts --json ;;   # the model before the contact points
   warp_scaling) run warp_scaling 300 bench/physics_scaling.py --json --batches 4096,16384 --repeats 2 --impl warp ;;
-  warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp ;;
-  warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp ;;
+  warp_throughput) run warp_throughput 220 bench/env_throughput.py --json --batch 4096 --iters 2 --impl warp \
+           "${geometry[@]}" ;;
+  warp_throughput_16k) run warp_throughput_16k 240 bench/env_throughput.py --json --batch 16384 --iters 2 --impl warp \
+           "${geometry[@]}" ;;
   warp_scaling_large) run warp_scaling_large 240 bench/physics_scaling.py --json --batches 32768,65536 --repeats 2 --impl warp ;;
   warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json \
-           ${CAMERA:+--camera "$CAMERA"} ;;
+           ${CAMERA:+--camera "$CAMERA"} "${geometry[@]}" ;;
   landscape_spread|warp_landscape_spread)   # the agreement over five calibration offsets 0.1 um apart
          run $job 400 bench/agreement_spread.py --json --repeats 2 --z-offsets-um=-0.2,-0.1,0,0.1,0.2 \
-           $([[ $job == warp_* ]] && echo --impl warp) ;;
+           $([[ $job == warp_* ]] && echo --impl warp) "${geometry[@]}" ;;
   warp_scaling_order|warp_scaling_none) run $job 200 bench/physics_scaling.py --json --batches 4096,16384 \
            --repeats 1 --impl warp --warp-determinism ${job#warp_scaling_} ;;
   warp_landscape_order|warp_landscape_none) run $job 200 bench/action_landscape.py --physics both \
            --closed-only --repeats 2 --impl warp --warp-determinism ${job#warp_landscape_} --json \
-           ${CAMERA:+--camera "$CAMERA"} ;;
+           ${CAMERA:+--camera "$CAMERA"} "${geometry[@]}" ;;
   warp_throughput_[0-9]*k_none|warp_throughput_[0-9]*k_order|warp_throughput_[0-9]*k_all)
          # warp_throughput_<thousands>k_<determinism>: the power of two nearest so many thousand
          # environments (8k 8,192, 65k 65,536); C MuJoCo beside it up to 16k, one timed call from 65k
          k=${job#warp_throughput_}; k=${k%%k_*}
          batch=1024; while (( batch * 2 <= k * 1024 + 1024 )); do batch=$(( batch * 2 )); done
          run $job 400 bench/env_throughput.py --json --batch $batch --iters $(( k >= 64 ? 1 : 2 )) \
-           --impl warp --warp-determinism ${job##*_} $( (( k > 16 )) && echo --skip-c ) ;;
+           --impl warp --warp-determinism ${job##*_} $( (( k > 16 )) && echo --skip-c ) "${geometry[@]}" ;;
   warp_breakdown_32k_none) run $job 400 bench/env_breakdown.py --json --batch 32768 --impl warp \
            --warp-determinism none --parts depth,attempt,swipe,physics,step ;;   # where a step's time goes
   warp_graphs_8k)   # the swipe and the attempt apart: Warp's default, staged capture, 4,096 graphs kept

@@ -465,5 +465,25 @@ def test_agreement_spread_figures():
     assert out["unsettled_actions"] == {"mjx": 2, "c": 1, "either": 3}
     # the middle offset parts on the last two actions, both unsettled
     assert out["middle_offset_disagreements"] == {"all": 2, "unsettled_in_either": 2}
+    # --c-only reports one physics' figures alone, the same as its half of the pair's
+    assert script.self_spread(c) == {"self_agreement": out["self_agreement"]["c"],
+                                     "unsettled_actions": 1}
     np.testing.assert_array_equal(_bench("action_landscape").outcome_class([0, 1, 3, 5]),
                                   [0, 1, 2, 2])
+
+
+def test_bench_geometry_flag_names_what_is_wrong():
+    """--geometry (bench/env_throughput.py, through bench/arglists.py) replaces StackGeometry
+    fields; bad JSON, a non-object or an unknown field stops with the flag named."""
+    from flipbot_jax.sim import SimConfig
+
+    arglists = _bench("arglists")
+    cfg = arglists.with_geometry(SimConfig(), '{"n_links": 8}')
+    assert cfg.geometry.n_links == 8 and cfg.geometry.n_sheets == SimConfig().geometry.n_sheets
+    assert arglists.with_geometry(SimConfig(), "{}") == SimConfig()
+    for text, why in (("{n_links: 8}", "must be a JSON object"), ("[8]", "must be a JSON object"),
+                      ('{"n_link": 8}', "unknown StackGeometry field")):
+        with pytest.raises(SystemExit, match=why):
+            arglists.with_geometry(SimConfig(), text)
+    with pytest.raises(ValueError, match="n_links"):
+        arglists.with_geometry(SimConfig(), '{"n_links": 0}')

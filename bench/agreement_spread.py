@@ -41,6 +41,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 MAX_OFFSET_UM = 1000.0
 # bench/action_landscape.py flags that mean nothing for one scene run in both physics
 UNUSED_LANDSCAPE_FLAGS = ("--physics", "--table", "--pages", "--plot", "--contact-check", "--x64")
+# and those that mean nothing when C runs alone (--c-only)
+MJX_ONLY_FLAGS = ("--impl", "--warp-determinism", "--warp-graph-mode", "--warp-graph-cache",
+                  "--swipe-program", "--iterations", "--ls-iterations", "--repeats")
 
 
 def parse_offsets(text: str) -> list[float]:
@@ -114,6 +117,9 @@ def main(argv=None):
     unused = sorted({a.split("=")[0] for a in rest} & set(UNUSED_LANDSCAPE_FLAGS))
     if unused:
         ap.error(f"{', '.join(unused)}: not used here (both physics run on one scene)")
+    unused = sorted({a.split("=")[0] for a in rest} & set(MJX_ONLY_FLAGS))
+    if args.c_only and unused:
+        ap.error(f"{', '.join(unused)}: not used with --c-only (C MuJoCo runs alone)")
 
     import action_landscape as landscape
     from arglists import impl_config
@@ -170,7 +176,9 @@ def c_self_spread(landscape, opts, sim_cfg, base, actions, values, offsets):
            "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs,
            "self_agreement": {"c": own["self_agreement"]},
            "unsettled_actions": {"c": own["unsettled_actions"]},
-           "action_values": values.tolist(), "settings": landscape.solver_settings(opts)}
+           "action_values": values.tolist(),
+           "settings": {k: v for k, v in landscape.solver_settings(opts).items()
+                        if not k.startswith(("mjx_", "warp_"))}}
     print(json.dumps(out) if opts.json else json.dumps(out, indent=1))
 
 

@@ -448,6 +448,9 @@ def test_agreement_spread_refuses_landscape_flags_it_would_ignore(capsys):
     with pytest.raises(SystemExit):
         script.main(["--table", "--physics=c"])
     assert "--physics, --table: not used here" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        script.main(["--c-only", "--impl=warp", "--repeats", "2"])
+    assert "--impl, --repeats: not used with --c-only" in capsys.readouterr().err
 
 
 def test_agreement_spread_figures():

@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from arglists import add_impl_flags, impl_config, int_list  # noqa: E402
+from arglists import add_impl_flags, impl_config, int_list, with_overrides  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -95,18 +95,11 @@ def parse_args(argv=None):
 
 
 def make_sim_config(args):
-    import dataclasses
-
     from flipbot_jax.sim import physics_variant
 
-    base = physics_variant(args.physics_variant)
-    return dataclasses.replace(
-        base,
-        geometry=dataclasses.replace(base.geometry, **json.loads(args.geometry)),
-        physics=dataclasses.replace(base.physics, **json.loads(args.physics_config)),
-        motion=dataclasses.replace(base.motion, **json.loads(args.motion)),
-        camera=dataclasses.replace(base.camera, **json.loads(args.camera)),
-    ).with_solver(args.iterations, args.ls_iterations)
+    return with_overrides(physics_variant(args.physics_variant), geometry=args.geometry,
+                          physics=args.physics_config, motion=args.motion,
+                          camera=args.camera).with_solver(args.iterations, args.ls_iterations)
 
 
 def grid_actions(args):

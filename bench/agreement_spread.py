@@ -126,61 +126,47 @@ def main(argv=None):
     from flipbot_jax.papers import load_paper
     from flipbot_jax.scene import nominal_scene
 
-    opts = landscape.parse_args(["--closed-only", *rest])   # both physics always run
+    opts = landscape.parse_args(["--closed-only", *rest])   # the closing actions always
     grid, values = landscape.grid_actions(opts)
     sim_cfg = impl_config(landscape.make_sim_config(opts), opts, len(values) * opts.repeats)
     base = nominal_scene(opts.scenario, load_paper(opts.paper), opts.tilt, page=opts.page)
     actions = grid.physical(values)
-    if args.c_only:
-        return c_self_spread(landscape, opts, sim_cfg, base, actions, values, offsets)
     runs, classes_mjx, classes_c = [], [], []
     for um in offsets:
         scene = base.replace(pad_offset_m=base.pad_offset_m + [0.0, um * 1e-6])
-        m = landscape.landscape_mjx(sim_cfg, scene, actions, opts.repeats)
         c = landscape.landscape_c(sim_cfg, scene, actions, opts.c_iterations,
                                   opts.c_ls_iterations, solver=opts.c_solver)
-        classes_mjx.append(landscape.outcome_class(m["moved"]))
         classes_c.append(landscape.outcome_class(c["moved"]))
-        runs.append({"z_offset_um": um,
-                     "agreement": float((classes_mjx[-1] == classes_c[-1]).mean()),
-                     "mjx_counts": landscape.summarise(values, m["moved"])[0],
-                     "c_counts": landscape.summarise(values, c["moved"])[0],
-                     "mjx_identical_in_batch": m["identical"],
-                     "mjx_diverged": m["diverged"], "c_diverged": c["diverged"],
-                     "mjx_wall_s": round(m["wall_s"], 2), "c_wall_s": round(c["wall_s"], 2),
-                     "mjx_moved": m["moved"].tolist(), "c_moved": c["moved"].tolist()})
-        print(f"z offset {um:+g} um: agreement {runs[-1]['agreement']:.4f}", file=sys.stderr,
-              flush=True)
+        run = {"z_offset_um": um, "c_counts": landscape.summarise(values, c["moved"])[0],
+               "c_diverged": c["diverged"], "c_wall_s": round(c["wall_s"], 2),
+               "c_moved": c["moved"].tolist()}
+        if args.c_only:
+            progress = f"C {run['c_counts']}"
+        else:
+            m = landscape.landscape_mjx(sim_cfg, scene, actions, opts.repeats)
+            classes_mjx.append(landscape.outcome_class(m["moved"]))
+            run.update({"agreement": float((classes_mjx[-1] == classes_c[-1]).mean()),
+                        "mjx_counts": landscape.summarise(values, m["moved"])[0],
+                        "mjx_identical_in_batch": m["identical"],
+                        "mjx_diverged": m["diverged"], "mjx_wall_s": round(m["wall_s"], 2),
+                        "mjx_moved": m["moved"].tolist()})
+            progress = f"agreement {run['agreement']:.4f}"
+        runs.append(run)
+        print(f"z offset {um:+g} um: {progress}", file=sys.stderr, flush=True)
     out = {"scenario": opts.scenario, "paper": opts.paper, "tilt": opts.tilt,
-           "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs,
-           **spread(classes_mjx, classes_c), "action_values": values.tolist(),
-           "device": m["device"],
-           "settings": landscape.solver_settings(opts)}
+           "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs}
+    settings = landscape.solver_settings(opts)
+    if args.c_only:   # C's own figures and settings alone
+        own = self_spread(classes_c)
+        out.update({"self_agreement": {"c": own["self_agreement"]},
+                    "unsettled_actions": {"c": own["unsettled_actions"]},
+                    "action_values": values.tolist(),
+                    "settings": {k: v for k, v in settings.items()
+                                 if not k.startswith(("mjx_", "warp_"))}})
+    else:
+        out.update({**spread(classes_mjx, classes_c), "action_values": values.tolist(),
+                    "device": m["device"], "settings": settings})
     print(json.dumps(out) if opts.json else json.dumps(out, indent=1))
-
-
-def c_self_spread(landscape, opts, sim_cfg, base, actions, values, offsets):
-    """`--c-only`: C MuJoCo against itself over the offsets."""
-    runs, classes = [], []
-    for um in offsets:
-        scene = base.replace(pad_offset_m=base.pad_offset_m + [0.0, um * 1e-6])
-        c = landscape.landscape_c(sim_cfg, scene, actions, opts.c_iterations,
-                                  opts.c_ls_iterations, solver=opts.c_solver)
-        classes.append(landscape.outcome_class(c["moved"]))
-        runs.append({"z_offset_um": um, "c_counts": landscape.summarise(values, c["moved"])[0],
-                     "c_diverged": c["diverged"], "c_wall_s": round(c["wall_s"], 2),
-                     "c_moved": c["moved"].tolist()})
-        print(f"z offset {um:+g} um: C {runs[-1]['c_counts']}", file=sys.stderr, flush=True)
-    own = self_spread(classes)
-    out = {"scenario": opts.scenario, "paper": opts.paper, "tilt": opts.tilt,
-           "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs,
-           "self_agreement": {"c": own["self_agreement"]},
-           "unsettled_actions": {"c": own["unsettled_actions"]},
-           "action_values": values.tolist(),
-           "settings": {k: v for k, v in landscape.solver_settings(opts).items()
-                        if not k.startswith(("mjx_", "warp_"))}}
-    print(json.dumps(out) if opts.json else json.dumps(out, indent=1))
-
 
 if __name__ == "__main__":
     main()

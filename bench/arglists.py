@@ -45,18 +45,27 @@ def impl_config(sim_cfg, args, max_batch: int):
                                swipe_program=args.swipe_program, **graphs)
 
 
-def with_geometry(sim_cfg, text: str):
-    """sim_cfg with its StackGeometry fields replaced by the JSON object `text` (--geometry,
-    e.g. '{"n_links": 8}'); SystemExit naming the flag for bad JSON or an unknown field, and
-    StackGeometry names a bad value."""
-    try:
-        fields = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise SystemExit(f"--geometry must be a JSON object, got {text!r} ({e})") from None
-    if not isinstance(fields, dict):
-        raise SystemExit(f"--geometry must be a JSON object, got {text!r}")
-    known = {f.name for f in dataclasses.fields(sim_cfg.geometry)}
-    unknown = sorted(set(fields) - known)
-    if unknown:
-        raise SystemExit(f"--geometry: unknown StackGeometry field(s) {unknown}")
-    return dataclasses.replace(sim_cfg, geometry=dataclasses.replace(sim_cfg.geometry, **fields))
+# the parts of a SimConfig a benchmark's JSON override flags replace fields of, and the flags
+OVERRIDE_FLAGS = {"geometry": "--geometry", "physics": "--physics-config", "motion": "--motion",
+                  "camera": "--camera"}
+
+
+def with_overrides(sim_cfg, **texts: str):
+    """sim_cfg with fields of its parts replaced by a JSON object per part, e.g.
+    geometry='{"n_links": 8}' (OVERRIDE_FLAGS names each part's flag); SystemExit naming the
+    flag for bad JSON or an unknown field, and the part's own config names a bad value."""
+    parts = {}
+    for part, text in texts.items():
+        flag = OVERRIDE_FLAGS[part]
+        try:
+            fields = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise SystemExit(f"{flag} must be a JSON object, got {text!r} ({e})") from None
+        if not isinstance(fields, dict):
+            raise SystemExit(f"{flag} must be a JSON object, got {text!r}")
+        current = getattr(sim_cfg, part)
+        unknown = sorted(set(fields) - {f.name for f in dataclasses.fields(current)})
+        if unknown:
+            raise SystemExit(f"{flag}: unknown {type(current).__name__} field(s) {unknown}")
+        parts[part] = dataclasses.replace(current, **fields)
+    return dataclasses.replace(sim_cfg, **parts)

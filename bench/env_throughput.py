@@ -21,7 +21,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from arglists import add_impl_flags, impl_config, with_geometry  # noqa: E402
+from arglists import add_impl_flags, impl_config, with_overrides  # noqa: E402
 from warp_graphs import count_warp_captures, warp_graphs_kept  # noqa: E402
 
 
@@ -50,7 +50,7 @@ def main(argv=None):
     from flipbot_jax.env import EnvConfig, PaperStackEnv, SceneDistribution
     from flipbot_jax.sim import physics_variant
 
-    sim_cfg = with_geometry(physics_variant(args.physics_variant), args.geometry)
+    sim_cfg = with_overrides(physics_variant(args.physics_variant), geometry=args.geometry)
     sim_cfg = sim_cfg.with_solver(args.iterations, args.ls_iterations)
     sim_cfg = impl_config(sim_cfg, args, args.batch)
     scenes = SceneDistribution(scenarios=("book", "box", "single"),

@@ -476,17 +476,26 @@ def test_agreement_spread_figures():
 
 
 def test_bench_geometry_flag_names_what_is_wrong():
-    """--geometry (bench/env_throughput.py, through bench/arglists.py) replaces StackGeometry
-    fields; bad JSON, a non-object or an unknown field stops with the flag named."""
+    """--geometry (bench/env_throughput.py, bench/action_landscape.py, through
+    bench/arglists.py) replaces StackGeometry fields; bad JSON, a non-object or an unknown field
+    stops with the flag named; the landscape's other override flags alike."""
     from flipbot_jax.sim import SimConfig
 
     arglists = _bench("arglists")
-    cfg = arglists.with_geometry(SimConfig(), '{"n_links": 8}')
+    cfg = arglists.with_overrides(SimConfig(), geometry='{"n_links": 8}')
     assert cfg.geometry.n_links == 8 and cfg.geometry.n_sheets == SimConfig().geometry.n_sheets
-    assert arglists.with_geometry(SimConfig(), "{}") == SimConfig()
+    assert arglists.with_overrides(SimConfig(), geometry="{}") == SimConfig()
     for text, why in (("{n_links: 8}", "must be a JSON object"), ("[8]", "must be a JSON object"),
                       ('{"n_link": 8}', "unknown StackGeometry field")):
         with pytest.raises(SystemExit, match=why):
-            arglists.with_geometry(SimConfig(), text)
+            arglists.with_overrides(SimConfig(), geometry=text)
     with pytest.raises(ValueError, match="n_links"):
-        arglists.with_geometry(SimConfig(), '{"n_links": 0}')
+        arglists.with_overrides(SimConfig(), geometry='{"n_links": 0}')
+    with pytest.raises(SystemExit, match="--motion: unknown MotionConfig field"):
+        arglists.with_overrides(SimConfig(), motion='{"settle": 3}')
+    landscape = _bench("action_landscape")
+    cfg = landscape.make_sim_config(landscape.parse_args(
+        ["--geometry", '{"n_links": 7}', "--motion", '{"hold_steps": 90}',
+         "--physics-config", '{"pad_stiffness": 300.0}', "--camera", '{"depth_unit_m": 0.0001}']))
+    assert (cfg.geometry.n_links, cfg.motion.hold_steps, cfg.physics.pad_stiffness,
+            cfg.camera.depth_unit_m) == (7, 90, 300.0, 0.0001)

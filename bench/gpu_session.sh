@@ -6,6 +6,7 @@
 #                                            # landscape_60 landscape_capsules throughput_capsules
 #                                            # jax_scaling jax_scaling_thin jax_scaling_coulomb jax_scaling_capsules compile
 #                                            # landscape_spread warp_landscape_spread (bench/agreement_spread.py)
+#                                            # warp_landscape_spread_order warp_landscape_spread_none
 #                                            # warp_scaling warp_scaling_large warp_throughput warp_throughput_16k warp_landscape
 #                                            # warp_scaling_order warp_scaling_none warp_landscape_order warp_landscape_none
 #                                            # warp_throughput_<N>k_<none|order|all> (N thousand environments:
@@ -22,7 +23,7 @@
 #                                            # since Warp allocates its own GPU memory beside JAX's pool)
 # GEOMETRY (JSON overrides of the StackGeometry, e.g. '{"n_links": 8}') reaches the throughput,
 # landscape and spread jobs: throughput warp_throughput* landscape warp_landscape*
-# landscape_spread warp_landscape_spread.
+# landscape_spread warp_landscape_spread*.
 # The table evaluates the runs in $RUN and $NO_PROP_RUN (default runs/cpu, runs/cpu_no_prop;
 # their newest checkpoint folder is all it reads), each book or box as $SEGMENTS page ranges
 # side by side (default 6).
@@ -93,9 +94,11 @@ for job in "$@"; do
   warp_scaling_large) run warp_scaling_large 240 bench/physics_scaling.py --json --batches 32768,65536 --repeats 2 --impl warp ;;
   warp_landscape) run warp_landscape 200 bench/action_landscape.py --physics both --closed-only --repeats 2 --impl warp --json \
            ${CAMERA:+--camera "$CAMERA"} "${geometry[@]}" ;;
-  landscape_spread|warp_landscape_spread)   # the agreement over five calibration offsets 0.1 um apart
+  landscape_spread|warp_landscape_spread|warp_landscape_spread_order|warp_landscape_spread_none)
+         # the agreement over five calibration offsets 0.1 um apart (Warp: deterministic, or order / none)
+         mode=; [[ $job == *_order || $job == *_none ]] && mode="--warp-determinism ${job##*_}"
          run $job 400 bench/agreement_spread.py --json --repeats 2 --z-offsets-um=-0.2,-0.1,0,0.1,0.2 \
-           $([[ $job == warp_* ]] && echo --impl warp) "${geometry[@]}" ;;
+           $([[ $job == warp_* ]] && echo --impl warp) $mode "${geometry[@]}" ;;
   warp_scaling_order|warp_scaling_none) run $job 200 bench/physics_scaling.py --json --batches 4096,16384 \
            --repeats 1 --impl warp --warp-determinism ${job#warp_scaling_} ;;
   warp_landscape_order|warp_landscape_none) run $job 200 bench/action_landscape.py --physics both \

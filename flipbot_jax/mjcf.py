@@ -45,7 +45,7 @@ class StackGeometry:
     """Static structure of the scene: sizes that change shapes, so they are compiled in."""
 
     n_sheets: int = 3            # dynamic top sheets
-    n_links: int = 6             # rigid links per sheet
+    n_links: int = 7             # rigid links per sheet (6 before 2026-12-22: README)
     length_m: float = 0.16       # spine (or box wall) to free edge
     width_m: float = 0.15        # sheet width carried by the strip (mass and stiffness)
     pad_radius_m: float = 0.008  # soft finger pad

@@ -114,6 +114,8 @@ WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
 WARP_GRAPH_MODES = ("default", "warp", "warp_staged", "warp_staged_ex", "none")
 WARP_OWN_GRAPH_CACHE = 32   # graphs a Warp call site keeps unless told otherwise
 SWIPE_PROGRAMS = ("auto", "one_scan", "two_rollouts")
+# the sheets of the default model before 2026-12-22, which the variants measured on it keep
+SIX_LINKS = dict(n_links=6)
 
 
 def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:
@@ -132,7 +134,8 @@ def physics_variant(name: str) -> SimConfig:
     capsule_contacts: the default model before 2026-12-19: each sheet touches the beds below
       with its thin link capsules, to which C MuJoCo gives two or more contacts when they lie
       within 1e-4 rad of parallel and MJX one (README, "Contact points"). The variants below
-      were measured on it and keep it.
+      were measured on it and keep it. It and they keep the 6 links per sheet of the default
+      before 2026-12-22 too (README, "Seven links per sheet"), so that their figures stand.
     ft_contact: a swipe whose F/T tells the papers apart (README, "Known limitation"): elliptic
       friction cones; soft friction (solreffriction 0.02 s, 10x the normal time constant) at
       the sheet and block contacts, so that the second sheet stays put; the finger's friction
@@ -160,19 +163,21 @@ def physics_variant(name: str) -> SimConfig:
     if name == "default":
         return SimConfig()
     if name == "capsule_contacts":
-        return _default_with(geometry=dict(interface_contacts="capsule"))
+        return _default_with(geometry=dict(interface_contacts="capsule", **SIX_LINKS))
     if name == "ft_contact":
         return _default_with(
             geometry=dict(cone="elliptic", interface_solreffriction="0.02 1",
-                          interface_contacts="capsule"),
+                          interface_contacts="capsule", **SIX_LINKS),
             physics=dict(pad_friction_follows_paper=True),
             motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
     if name == "thin_capsules":
-        return _default_with(geometry=dict(bed_radius_m=0.0, interface_contacts="capsule"))
+        return _default_with(geometry=dict(bed_radius_m=0.0, interface_contacts="capsule",
+                                           **SIX_LINKS))
     if name == "cg":
         return _default_with(geometry=dict(solver="CG"))
     if name == "coulomb":
-        return _default_with(geometry=dict(impratio=10.0, interface_contacts="capsule"),
+        return _default_with(geometry=dict(impratio=10.0, interface_contacts="capsule",
+                                           **SIX_LINKS),
                              physics=dict(top_interface_friction_ratio=1.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 

@@ -260,10 +260,11 @@ def test_physics_variants():
     assert physics_variant("default") == SimConfig()
     with pytest.raises(ValueError, match="unknown physics variant 'nope'"):
         physics_variant("nope")
-    # capsule_contacts: the default with the sheets touching the beds through their capsules;
-    # the variants measured on it keep it
+    # capsule_contacts: the default with the sheets touching the beds through their capsules,
+    # on the 6 links per sheet it was measured on; the variants measured on it keep both
     capsules = physics_variant("capsule_contacts")
-    assert capsules.geometry == mjcf.StackGeometry(interface_contacts="capsule")
+    assert capsules.geometry == mjcf.StackGeometry(interface_contacts="capsule", n_links=6)
+    assert SimConfig().geometry.n_links == 7
     assert (capsules.physics, capsules.motion) == (SimConfig().physics, SimConfig().motion)
     v = physics_variant("ft_contact")
     assert dataclasses.replace(v.geometry, cone="pyramidal",

@@ -194,7 +194,7 @@ def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
 def test_ft_contact_variant_tells_the_papers_apart():
     """The opt-in variant (sim.physics_variant('ft_contact')): the friction the finger feels,
     fx / fz, separates all three papers over pages and tilts; the default model's does not
-    (it separates printer from coated paper only).
+    (with 7 links it separates no pair; with 6 it separated printer from coated paper).
     Its raw channels separate printer from the other two (coated and plastic overlap)."""
     ratio = lambda ft: ft[:, 0] / ft[:, 2]
     variant = cmujoco.CSimulator(physics_variant("ft_contact"))

@@ -116,7 +116,8 @@ def test_several_only_below_the_surface_and_more_often_at_60_deg(csim):
 
 @pytest.mark.xfail(strict=True, reason="known limitation (README): the coarse grid's x -6 / 0 "
                    "/ +6 mm miss most of the takes that grow with tilt: printer takes several on "
-                   "8 of its actions at 0 deg and 7 at 60 (the whole grid: 23 and 31)")
+                   "8 of its actions at 0 deg and 8 at 60 (the whole grid: 20 and 25; 6 links: 8 "
+                   "and 7, 23 and 31); over a whole book's attempts a fixed action's do grow")
 def test_multi_sheet_failures_grow_with_tilt(csim):
     """Over a coarse grid of closing actions, printer paper takes several sheets more often at
     60 deg than at 0 (the paper's failure mode)."""
@@ -125,6 +126,33 @@ def test_multi_sheet_failures_grow_with_tilt(csim):
         p = scene.nominal_scene("book", papers.PRINTER, tilt)
         several[tilt] = int((coarse_outcomes(csim, p) >= 2).sum())
     assert several[60.0] > several[0.0], several
+
+
+def test_a_fixed_actions_several_sheet_takes_grow_with_tilt(default_csim):
+    """The paper's failure mode for one fixed action: over a whole printer book's protocol
+    (pages 0-59, the attempts' calibration and sensor noise, C at the model's 16 / 10 as
+    eval.py runs it), (+4, -4, 0, close) takes several sheets on a larger share of its
+    attempts the steeper the tilt (measured: 8 / 110, 13 / 102 and 26 / 88 at 0 / 30 / 60 deg;
+    with 6 links 27 / 145, 29 / 110 and 35 / 81)."""
+    from flipbot_jax.evaluation import run_protocols_c
+    from flipbot_jax.outcome import MODES
+
+    action = np.array([4.0, -4.0, 0.0, 1.0])
+    policy = lambda depth, ft: np.broadcast_to(action, (len(depth), 4))
+    tilts = (0.0, 30.0, 60.0)
+    several, attempts = np.zeros(3), np.zeros(3)
+
+    def on_attempt(jobs, _pages, _values, out):
+        for j, mode in zip(jobs, out.mode):
+            attempts[j] += 1
+            several[j] += MODES[int(mode)] == "several"
+
+    results = run_protocols_c(default_csim, [("fixed", policy, "book", papers.PRINTER, t)
+                                             for t in tilts], seed=0, batch=2,
+                              on_attempt=on_attempt)
+    assert attempts.tolist() == [r.attempts for r in results]
+    share = several / attempts
+    assert share[0] < share[1] < share[2], dict(zip(tilts, zip(several, attempts)))
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation (README, near-Coulomb friction): since "

@@ -114,8 +114,9 @@ WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
 WARP_GRAPH_MODES = ("default", "warp", "warp_staged", "warp_staged_ex", "none")
 WARP_OWN_GRAPH_CACHE = 32   # graphs a Warp call site keeps unless told otherwise
 SWIPE_PROGRAMS = ("auto", "one_scan", "two_rollouts")
-# the sheets of the default model before 2026-12-22, which the variants measured on it keep
-SIX_LINKS = dict(n_links=6)
+# the model before the contact points (2026-12-19) and the 7-link sheets (2026-12-22), which
+# the variants measured on it keep (physics_variant)
+CAPSULE_CONTACT_MODEL = dict(interface_contacts="capsule", n_links=6)
 
 
 def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:
@@ -163,21 +164,19 @@ def physics_variant(name: str) -> SimConfig:
     if name == "default":
         return SimConfig()
     if name == "capsule_contacts":
-        return _default_with(geometry=dict(interface_contacts="capsule", **SIX_LINKS))
+        return _default_with(geometry=CAPSULE_CONTACT_MODEL)
     if name == "ft_contact":
         return _default_with(
-            geometry=dict(cone="elliptic", interface_solreffriction="0.02 1",
-                          interface_contacts="capsule", **SIX_LINKS),
+            geometry=dict(CAPSULE_CONTACT_MODEL, cone="elliptic",
+                          interface_solreffriction="0.02 1"),
             physics=dict(pad_friction_follows_paper=True),
             motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
     if name == "thin_capsules":
-        return _default_with(geometry=dict(bed_radius_m=0.0, interface_contacts="capsule",
-                                           **SIX_LINKS))
+        return _default_with(geometry=dict(CAPSULE_CONTACT_MODEL, bed_radius_m=0.0))
     if name == "cg":
         return _default_with(geometry=dict(solver="CG"))
     if name == "coulomb":
-        return _default_with(geometry=dict(impratio=10.0, interface_contacts="capsule",
-                                           **SIX_LINKS),
+        return _default_with(geometry=dict(CAPSULE_CONTACT_MODEL, impratio=10.0),
                              physics=dict(top_interface_friction_ratio=1.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 

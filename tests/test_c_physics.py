@@ -134,11 +134,11 @@ def test_a_fixed_actions_several_sheet_takes_grow_with_tilt(default_csim):
     eval.py runs it), (+4, -4, 0, close) takes several sheets on a larger share of its
     attempts the steeper the tilt (measured: 8 / 110, 13 / 102 and 26 / 88 at 0 / 30 / 60 deg;
     with 6 links 27 / 145, 29 / 110 and 35 / 81)."""
+    from eval import fixed_policy
     from flipbot_jax.evaluation import run_protocols_c
     from flipbot_jax.outcome import MODES
 
-    action = np.array([4.0, -4.0, 0.0, 1.0])
-    policy = lambda depth, ft: np.broadcast_to(action, (len(depth), 4))
+    policy = fixed_policy("4,-4,0,1")
     tilts = (0.0, 30.0, 60.0)
     several, attempts = np.zeros(3), np.zeros(3)
 

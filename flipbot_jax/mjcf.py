@@ -50,6 +50,12 @@ class StackGeometry:
     width_m: float = 0.15        # sheet width carried by the strip (mass and stiffness)
     pad_radius_m: float = 0.008  # soft finger pad
     wrist_mass_kg: float = 0.05
+    # the wrist's position servo (x and z): kp in N/m, kv in N s/m. 2000 / 100 on the 55 g
+    # wrist is overdamped, its slow pole at kp / kv = 20 /s (50 ms), so the pad rubs the sheet
+    # at the end of the swipe, after the rub's targets; kv 25 (10 ms) tracks them but moves
+    # the landscape (README, "The swipe's F/T tells the papers apart")
+    wrist_kp: float = 2000.0
+    wrist_kv: float = 100.0
     finger_mass_kg: float = 0.005
     hinge_armature: float = 2e-6   # kg m^2: artificial inertia that conditions the light links
     slide_armature: float = 0.01   # kg, on each sheet's root slides
@@ -87,7 +93,7 @@ class StackGeometry:
         if self.pad_links > self.n_links:
             raise ValueError("geometry field 'pad_links' must not exceed 'n_links'")
         for name in ("length_m", "width_m", "pad_radius_m", "wrist_mass_kg", "timestep_s",
-                     "impratio"):
+                     "impratio", "wrist_kp", "wrist_kv"):
             v = getattr(self, name)
             if not v > 0:
                 raise ValueError(f"geometry field '{name}' must be positive, got {v!r}")
@@ -293,8 +299,8 @@ def build_xml(g: StackGeometry = StackGeometry()) -> str:
     lines += [
         '  </contact>',
         '  <actuator>',
-        '    <position name="move_x" joint="wrist_x" kp="2000" kv="100"/>',
-        '    <position name="move_z" joint="wrist_z" kp="2000" kv="100"/>',
+        f'    <position name="move_x" joint="wrist_x" kp="{g.wrist_kp:g}" kv="{g.wrist_kv:g}"/>',
+        f'    <position name="move_z" joint="wrist_z" kp="{g.wrist_kp:g}" kv="{g.wrist_kv:g}"/>',
         '    <position name="move_pitch" joint="wrist_pitch" kp="1" kv="0.02"/>',
         '  </actuator>',
         '  <sensor>',

@@ -63,8 +63,9 @@ class PhysicsConfig:
 
     thickness_scale: float = 8.0
     pad_friction: float = 1.2          # TPU finger skin on (printer) paper
-    pad_friction_follows_paper: bool = False   # True: scaled by the paper's static friction
-                                               # relative to printer paper's (Table II)
+    # the finger's friction scaled by the paper's static friction relative to printer paper's
+    # (Table II measures no finger; since 2026-12-22; False: 1.2 on every paper)
+    pad_friction_follows_paper: bool = True
     pad_stiffness: float = 400.0       # N/m, the inflated finger's compliance
     stack_compliance_n: float = 10.0   # stack stiffness = this / stack height (N/m with height in m)
     max_stack_stiffness: float = 3000.0

@@ -29,7 +29,8 @@ class MotionConfig:
     rub_steps: int = 60                # the swipe: a short rub towards the spine
     rub_m: float = 0.003
     sense_steps: int = 40              # hold, then read the F/T sensor
-    ft_average_steps: int = 10         # F/T is the mean of this many readings ...
+    ft_average_steps: int = 30         # F/T is the mean of this many readings (10 until
+                                       # 2026-12-22) ...
     ft_during_rub: bool = False        # ... centred on the rub (True) or the last of the hold
     ft_tare: bool = True               # bias the F/T in free air (end of the hover) first, as
                                        # a robot controller zeroes its sensor before contact

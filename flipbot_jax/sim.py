@@ -104,7 +104,8 @@ class SimConfig:
         return dataclasses.replace(self, geometry=dataclasses.replace(self.geometry, **solver))
 
 
-PHYSICS_VARIANTS = ("default", "capsule_contacts", "ft_contact", "thin_capsules", "coulomb", "cg")
+PHYSICS_VARIANTS = ("default", "paper_blind_finger", "capsule_contacts", "ft_contact",
+                    "thin_capsules", "coulomb", "cg")
 IMPLS = ("jax", "warp")
 # Warp's determinism guarantees kept by each setting of SimConfig.warp_determinism
 WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
@@ -114,8 +115,12 @@ WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
 WARP_GRAPH_MODES = ("default", "warp", "warp_staged", "warp_staged_ex", "none")
 WARP_OWN_GRAPH_CACHE = 32   # graphs a Warp call site keeps unless told otherwise
 SWIPE_PROGRAMS = ("auto", "one_scan", "two_rollouts")
+# the finger and F/T of the model until 2026-12-22: the finger's friction 1.2 on every paper,
+# the F/T the mean of the last 10 readings (physics_variant "paper_blind_finger")
+PAPER_BLIND_FINGER = dict(physics=dict(pad_friction_follows_paper=False),
+                          motion=dict(ft_average_steps=10))
 # the model before the contact points (2026-12-19) and the 7-link sheets (2026-12-22), which
-# the variants measured on it keep (physics_variant)
+# the variants measured on it keep, with the paper-blind finger (physics_variant)
 CAPSULE_CONTACT_MODEL = dict(interface_contacts="capsule", n_links=6)
 
 
@@ -128,10 +133,22 @@ def _default_with(geometry=None, physics=None, motion=None) -> SimConfig:
         motion=dataclasses.replace(cfg.motion, **(motion or {})))
 
 
+def _paper_blind_with(geometry=None, physics=None, motion=None) -> SimConfig:
+    """The paper-blind finger (`PAPER_BLIND_FINGER`) with some fields replaced."""
+    base = PAPER_BLIND_FINGER
+    return _default_with(geometry=geometry, physics={**base["physics"], **(physics or {})},
+                         motion={**base["motion"], **(motion or {})})
+
+
 def physics_variant(name: str) -> SimConfig:
     """The simulator of a named physics variant.
 
     default: the model as documented in the README.
+    paper_blind_finger: the default until 2026-12-22 (README, "The swipe's F/T tells the
+      papers apart"): the finger's friction 1.2 on every paper, and the F/T the mean of the
+      last 10 readings of the hold, when the pad has come to rest on the sheet; its F/T tells
+      no two papers apart. Printer paper's physics is the same as the default's. The variants
+      below keep this finger.
     capsule_contacts: the default model before 2026-12-19: each sheet touches the beds below
       with its thin link capsules, to which C MuJoCo gives two or more contacts when they lie
       within 1e-4 rad of parallel and MJX one (README, "Contact points"). The variants below
@@ -163,21 +180,23 @@ def physics_variant(name: str) -> SimConfig:
     """
     if name == "default":
         return SimConfig()
+    if name == "paper_blind_finger":
+        return _paper_blind_with()
     if name == "capsule_contacts":
-        return _default_with(geometry=CAPSULE_CONTACT_MODEL)
+        return _paper_blind_with(geometry=CAPSULE_CONTACT_MODEL)
     if name == "ft_contact":
-        return _default_with(
+        return _paper_blind_with(
             geometry=dict(CAPSULE_CONTACT_MODEL, cone="elliptic",
                           interface_solreffriction="0.02 1"),
             physics=dict(pad_friction_follows_paper=True),
             motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
     if name == "thin_capsules":
-        return _default_with(geometry=dict(CAPSULE_CONTACT_MODEL, bed_radius_m=0.0))
+        return _paper_blind_with(geometry=dict(CAPSULE_CONTACT_MODEL, bed_radius_m=0.0))
     if name == "cg":
         return _default_with(geometry=dict(solver="CG"))
     if name == "coulomb":
-        return _default_with(geometry=dict(CAPSULE_CONTACT_MODEL, impratio=10.0),
-                             physics=dict(top_interface_friction_ratio=1.0))
+        return _paper_blind_with(geometry=dict(CAPSULE_CONTACT_MODEL, impratio=10.0),
+                                 physics=dict(top_interface_friction_ratio=1.0))
     raise ValueError(f"unknown physics variant {name!r}; expected one of {PHYSICS_VARIANTS}")
 
 

@@ -209,29 +209,55 @@ def ft_ranges_disjoint(sim, features=lambda ft: ft[:, [0, 2, 4]]):
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation (README): at these slip speeds the "
-                   "finger's soft friction does not follow the paper, so the papers' F/T overlap")
+def friction_ratio(ft):
+    """(n,) fx / fz of (n, 6) readings: the friction the finger feels per newton it presses."""
+    return ft[:, 0] / ft[:, 2]
+
+
 def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
-    """The issue's 'F/T differs systematically between paper types': over pages and tilts,
-    some channel's range for one paper does not overlap another's. Strict: it must start
-    failing as 'unexpectedly passed' once the physics shows it, so that this mark is removed."""
-    disjoint = ft_ranges_disjoint(csim)
+    """The issue's 'F/T differs systematically between paper types': over pages 0 / 40 and
+    tilts 0 / 60 deg, the friction the finger feels, fx / fz, of one paper never enters
+    another's range; the raw fx and my keep printer apart from coated paper too. The finger's
+    friction follows the paper, and the F/T averages the last 30 readings, which hold the pad
+    sliding on the sheet at the end of its rub (README, "The swipe's F/T tells the papers
+    apart")."""
+    disjoint = ft_ranges_disjoint(csim, friction_ratio)
     assert all(disjoint.values()), disjoint
+    raw = ft_ranges_disjoint(csim)
+    assert raw["printer", "coated"], raw
+
+
+def test_ft_of_the_paper_blind_finger_tells_no_papers_apart():
+    """The finger of the model until 2026-12-22 (sim.physics_variant('paper_blind_finger'):
+    friction 1.2 on every paper, F/T the mean of the last 10 readings, once the pad has come
+    to rest): neither fx / fz nor a raw channel separates any pair of papers."""
+    blind = cmujoco.CSimulator(physics_variant("paper_blind_finger"))
+    for features in (friction_ratio, lambda ft: ft[:, [0, 2, 4]]):
+        disjoint = ft_ranges_disjoint(blind, features)
+        assert not any(disjoint.values()), disjoint
+
+
+def test_ft_changes_with_the_page_index(csim):
+    """The paper's Fig. 3: the F/T moves with the page. The fewer pages lie under the open
+    one, the stiffer the stack and the harder the pad presses: plastic paper (0.151 mm a
+    sheet, the tallest stack) at 0 deg reads |fz| 0.258 N at page 0 and 0.295 N at page 40
+    (C MuJoCo 100 / 50)."""
+    scenes = [scene.nominal_scene("book", papers.PLASTIC, 0.0, page=page) for page in (0, 40)]
+    _, _, obs, _, div = csim.swipe(scenes, np.random.default_rng(0))
+    assert not div.any()
+    fz = np.abs(obs["ft"][:, 2])
+    assert fz[1] > fz[0] + 0.02, fz
 
 
 def test_ft_contact_variant_tells_the_papers_apart():
     """The opt-in variant (sim.physics_variant('ft_contact')): the friction the finger feels,
-    fx / fz, separates all three papers over pages and tilts; the default model's does not
-    (with 7 links it separates no pair; with 6 it separated printer from coated paper).
-    Its raw channels separate printer from the other two (coated and plastic overlap)."""
-    ratio = lambda ft: ft[:, 0] / ft[:, 2]
+    fx / fz, separates all three papers over pages and tilts. Its raw channels separate
+    printer from the other two (coated and plastic overlap)."""
     variant = cmujoco.CSimulator(physics_variant("ft_contact"))
-    disjoint = ft_ranges_disjoint(variant, ratio)
+    disjoint = ft_ranges_disjoint(variant, friction_ratio)
     assert all(disjoint.values()), disjoint
     raw = ft_ranges_disjoint(variant)
     assert raw["printer", "coated"] and raw["printer", "plastic"], raw
-    default = ft_ranges_disjoint(cmujoco.CSimulator(SimConfig()), ratio)
-    assert not all(default.values()), default
 
 
 def test_all_scenarios_run_and_depth_sees_the_stack(csim):

@@ -61,12 +61,15 @@ def main(argv=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
-    for ax, ch in zip(axes, (0, 2, 4)):
+    # fx, fz, my, and fx / fz: the friction the finger feels per newton it presses
+    panels = [(CHANNELS[ch], ft[:, :, ch]) for ch in (0, 2, 4)]
+    panels.append(("fx / fz", ft[:, :, 0] / ft[:, :, 2]))
+    fig, axes = plt.subplots(1, len(panels), figsize=(15, 3.4))
+    for ax, (label, values) in zip(axes, panels):
         for i, name in enumerate(BUILTIN_PAPERS):
-            ax.plot(pages, ft[i, :, ch], marker="o", label=name)
+            ax.plot(pages, values[i], marker="o", label=name)
         ax.set_xlabel("page index")
-        ax.set_ylabel(CHANNELS[ch])
+        ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend()
     fig.suptitle(f"F/T after the swipe, book, tilt {args.tilt:g} deg ({args.physics} physics, "

@@ -184,7 +184,7 @@ def test_manifest_says_how_the_ft_was_read(exported, tmp_path):
 
     sac, state, out, _ = exported
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["observation"]["ft"]["reading"].startswith("mean of the last 10 readings")
+    assert manifest["observation"]["ft"]["reading"].startswith("mean of the last 30 readings")
     cfg = dataclasses.replace(PRESETS["tiny"], physics_variant="ft_contact")
     export_lib.export_policy(sac, state, cfg, tmp_path / "variant")
     manifest = json.loads((tmp_path / "variant" / "manifest.json").read_text())

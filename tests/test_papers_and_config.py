@@ -229,8 +229,9 @@ def test_scene_mapping_follows_the_physics():
         with pytest.raises(ValueError, match="support_overhang_m"):
             scene.PhysicsConfig(support_overhang_m=bad)
     # every pair gets its own class's friction, whatever order MuJoCo compiled the pairs in
+    # (the finger's friction follows the paper's static friction, relative to printer paper's)
     expected = {"top_interface": 0.259, "sheet_sheet": 0.334, "sheet_block": 0.334,
-                "pad_sheet": scene.PhysicsConfig().pad_friction, "pad_block": 0.334}
+                "pad_sheet": 1.2 * 0.334 / 0.462, "pad_block": 0.334}
     for i in range(m.npair):
         cls, g1, g2 = m.pair(i).name.split(":")
         assert {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, m.pair_geom1[i]),
@@ -262,10 +263,19 @@ def test_physics_variants():
         physics_variant("nope")
     # capsule_contacts: the default with the sheets touching the beds through their capsules,
     # on the 6 links per sheet it was measured on; the variants measured on it keep both
+    # paper_blind_finger: the default until 2026-12-22, the finger's friction 1.2 on every
+    # paper and the F/T the mean of the last 10 readings; the historical variants keep it
+    blind = physics_variant("paper_blind_finger")
+    assert blind.geometry == SimConfig().geometry
+    assert blind.physics == dataclasses.replace(SimConfig().physics,
+                                                pad_friction_follows_paper=False)
+    assert blind.motion == dataclasses.replace(SimConfig().motion, ft_average_steps=10)
+    assert SimConfig().physics.pad_friction_follows_paper
+    assert SimConfig().motion.ft_average_steps == 30
     capsules = physics_variant("capsule_contacts")
     assert capsules.geometry == mjcf.StackGeometry(interface_contacts="capsule", n_links=6)
     assert SimConfig().geometry.n_links == 7
-    assert (capsules.physics, capsules.motion) == (SimConfig().physics, SimConfig().motion)
+    assert (capsules.physics, capsules.motion) == (blind.physics, blind.motion)
     v = physics_variant("ft_contact")
     assert dataclasses.replace(v.geometry, cone="pyramidal",
                                interface_solreffriction="") == capsules.geometry
@@ -302,9 +312,8 @@ def test_physics_variants():
     c = physics_variant("coulomb")
     assert dataclasses.replace(c.geometry, impratio=1.0) == capsules.geometry
     assert mujoco.MjModel.from_xml_string(mjcf.build_xml(c.geometry)).opt.impratio == 10.0
-    assert dataclasses.replace(c.physics, top_interface_friction_ratio=None) == \
-        scene.PhysicsConfig()
-    assert c.physics.top_interface_friction_ratio == 1.0 and c.motion == SimConfig().motion
+    assert dataclasses.replace(c.physics, top_interface_friction_ratio=None) == blind.physics
+    assert c.physics.top_interface_friction_ratio == 1.0 and c.motion == blind.motion
     # cg: the default model, MuJoCo's conjugate-gradient solver
     cg = physics_variant("cg")
     assert dataclasses.replace(cg.geometry, solver="Newton") == SimConfig().geometry
@@ -341,7 +350,8 @@ def test_sheets_lie_on_beds_flush_with_the_surface():
             assert top_of_bed == pytest.approx(f["geom_pos"][thin, 2] + f["geom_size"][thin, 0])
             assert top_of_bed == pytest.approx(r)
     thin = physics_variant("thin_capsules")
-    assert thin.geometry.bed_radius_m == 0.0 and thin.physics == SimConfig().physics
+    assert thin.geometry.bed_radius_m == 0.0
+    assert thin.physics == physics_variant("paper_blind_finger").physics
     mt = mujoco.MjModel.from_xml_string(mjcf.build_xml(thin.geometry))
     assert mt.ngeom == m.ngeom - (g.n_sheets - 1) * g.n_links
     assert scene.SceneMapper(mt, thin.geometry).ids["bed_geoms"].size == 0
@@ -418,9 +428,9 @@ def test_contact_points_meet_the_beds_alike_in_c_and_mjx():
 
 def test_swipe_schedule_dwell_and_ft_window():
     default = schedule.MotionConfig()
-    assert default.ft_window() == (default.swipe_steps - 10, default.swipe_steps)
-    assert default.tare_window() == (default.settle_steps - 10, default.settle_steps)
-    untared = schedule.MotionConfig(ft_tare=False, settle_steps=5)   # a hover shorter than 10
+    assert default.ft_window() == (default.swipe_steps - 30, default.swipe_steps)
+    assert default.tare_window() == (default.settle_steps - 30, default.settle_steps)
+    untared = schedule.MotionConfig(ft_tare=False, settle_steps=5)   # a hover shorter than 30
     assert untared.tare_window() == (0, 5)
     dwell = schedule.MotionConfig(dwell_steps=7)
     ctrls, end = schedule.swipe_controls(0.01, 0.008, np.zeros(2), dwell)

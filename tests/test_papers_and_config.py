@@ -261,8 +261,6 @@ def test_physics_variants():
     assert physics_variant("default") == SimConfig()
     with pytest.raises(ValueError, match="unknown physics variant 'nope'"):
         physics_variant("nope")
-    # capsule_contacts: the default with the sheets touching the beds through their capsules,
-    # on the 6 links per sheet it was measured on; the variants measured on it keep both
     # paper_blind_finger: the default until 2026-12-22, the finger's friction 1.2 on every
     # paper and the F/T the mean of the last 10 readings; the historical variants keep it
     blind = physics_variant("paper_blind_finger")
@@ -272,6 +270,8 @@ def test_physics_variants():
     assert blind.motion == dataclasses.replace(SimConfig().motion, ft_average_steps=10)
     assert SimConfig().physics.pad_friction_follows_paper
     assert SimConfig().motion.ft_average_steps == 30
+    # capsule_contacts: the default with the sheets touching the beds through their capsules,
+    # on the 6 links per sheet it was measured on; the variants measured on it keep both
     capsules = physics_variant("capsule_contacts")
     assert capsules.geometry == mjcf.StackGeometry(interface_contacts="capsule", n_links=6)
     assert SimConfig().geometry.n_links == 7
@@ -307,6 +307,14 @@ def test_physics_variants():
         mjcf.StackGeometry(interface_solreffriction="0.02")
     with pytest.raises(ValueError, match="impratio"):
         mjcf.StackGeometry(impratio=0.0)
+    # the wrist servo's gains reach both wrist actuators; bad gains are named
+    mk = mujoco.MjModel.from_xml_string(mjcf.build_xml(mjcf.StackGeometry(wrist_kv=25.0)))
+    for name in ("move_x", "move_z"):
+        a = mk.actuator(name)
+        assert (a.gainprm[0], a.biasprm[1], a.biasprm[2]) == (2000.0, -2000.0, -25.0), name
+    for field, bad in (("wrist_kp", 0.0), ("wrist_kv", -1.0), ("wrist_kv", float("nan"))):
+        with pytest.raises(ValueError, match=field):
+            mjcf.StackGeometry(**{field: bad})
     # coulomb: capsule_contacts with a 10x stiffer friction regulariser and the static top
     # interface
     c = physics_variant("coulomb")

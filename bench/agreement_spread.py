@@ -154,18 +154,18 @@ def main(argv=None):
         runs.append(run)
         print(f"z offset {um:+g} um: {progress}", file=sys.stderr, flush=True)
     out = {"scenario": opts.scenario, "paper": opts.paper, "tilt": opts.tilt,
-           "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs}
+           "page": opts.page, "n_actions": len(values), "z_offsets_um": offsets, "runs": runs,
+           "action_values": values.tolist()}
     settings = landscape.solver_settings(opts)
     if args.c_only:   # C's own figures and settings alone
         own = self_spread(classes_c)
         out.update({"self_agreement": {"c": own["self_agreement"]},
                     "unsettled_actions": {"c": own["unsettled_actions"]},
-                    "action_values": values.tolist(),
                     "settings": {k: v for k, v in settings.items()
                                  if not k.startswith(("mjx_", "warp_"))}})
     else:
-        out.update({**spread(classes_mjx, classes_c), "action_values": values.tolist(),
-                    "device": m["device"], "settings": settings})
+        out.update({**spread(classes_mjx, classes_c), "device": m["device"],
+                    "settings": settings})
     print(json.dumps(out) if opts.json else json.dumps(out, indent=1))
 
 if __name__ == "__main__":

@@ -147,18 +147,20 @@ def physics_variant(name: str) -> SimConfig:
     paper_blind_finger: the default until 2026-12-22 (README, "The swipe's F/T tells the
       papers apart"): the finger's friction 1.2 on every paper, and the F/T the mean of the
       last 10 readings of the hold, when the pad has come to rest on the sheet; its F/T tells
-      no two papers apart. Printer paper's physics is the same as the default's. The variants
-      below keep this finger.
+      no two papers apart. Printer paper's physics is the same as the default's.
+      capsule_contacts, thin_capsules and coulomb keep this finger; ft_contact has the
+      default's.
     capsule_contacts: the default model before 2026-12-19: each sheet touches the beds below
       with its thin link capsules, to which C MuJoCo gives two or more contacts when they lie
       within 1e-4 rad of parallel and MJX one (README, "Contact points"). The variants below
       were measured on it and keep it. It and they keep the 6 links per sheet of the default
       before 2026-12-22 too (README, "Seven links per sheet"), so that their figures stand.
-    ft_contact: a swipe whose F/T tells the papers apart (README, "Known limitation"): elliptic
-      friction cones; soft friction (solreffriction 0.02 s, 10x the normal time constant) at
-      the sheet and block contacts, so that the second sheet stays put; the finger's friction
-      follows the paper's static friction; the finger dwells 150 steps pressed before the rub,
-      and the F/T is the mean of 30 readings centred on the rub. Not the default: its printer
+    ft_contact: a swipe whose F/T tells the papers apart (README, "Until 2026-12-22 the
+      swipe's F/T did not tell the papers apart"): elliptic friction cones; soft friction
+      (solreffriction 0.02 s, 10x the normal time constant) at the sheet and block contacts,
+      so that the second sheet stays put; the default's finger (its friction follows the
+      paper's static friction, 30 readings averaged); the finger dwells 150 steps pressed
+      before the rub, and the F/T is centred on the rub. Not the default: its printer
       band is much wider, one fixed action singulates on all nine book scenes, and MJX takes
       about 1.9x the default's time per attempt (RESULTS.md).
     thin_capsules: the stack before the beds (README, "Sheet contacts"): each sheet lies on the
@@ -185,11 +187,10 @@ def physics_variant(name: str) -> SimConfig:
     if name == "capsule_contacts":
         return _paper_blind_with(geometry=CAPSULE_CONTACT_MODEL)
     if name == "ft_contact":
-        return _paper_blind_with(
+        return _default_with(
             geometry=dict(CAPSULE_CONTACT_MODEL, cone="elliptic",
                           interface_solreffriction="0.02 1"),
-            physics=dict(pad_friction_follows_paper=True),
-            motion=dict(dwell_steps=150, ft_average_steps=30, ft_during_rub=True))
+            motion=dict(dwell_steps=150, ft_during_rub=True))
     if name == "thin_capsules":
         return _paper_blind_with(geometry=dict(CAPSULE_CONTACT_MODEL, bed_radius_m=0.0))
     if name == "cg":

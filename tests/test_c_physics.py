@@ -190,28 +190,41 @@ def test_ft_responds_to_the_paper(csim):
         assert np.abs(fts[a] - fts[b]).max() > 5e-3, (a, b, fts)
 
 
-def ft_ranges_disjoint(sim, features=lambda ft: ft[:, [0, 2, 4]]):
-    """For each pair of papers: is some feature's range over pages 0 / 40 and tilts 0 / 60 deg
-    disjoint from the other paper's? Features: fx, fz, my by default. (Nominal papers, sensor
-    noise as default.)"""
-    ranges = {}
+def ft_over_pages_and_tilts(sim):
+    """{paper: (4, 6) F/T after the swipe at pages 0 / 40 and tilts 0 / 60 deg} (nominal papers,
+    sensor noise as default)."""
+    readings = {}
     for paper in ("printer", "coated", "plastic"):
         scenes = [scene.nominal_scene("book", papers.load_paper(paper), tilt, page=page)
                   for tilt in (0.0, 60.0) for page in (0, 40)]
         _, _, obs, _, div = sim.swipe(scenes, np.random.default_rng(0))
         assert not div.any()
-        f = np.asarray(features(np.asarray(obs["ft"]))).reshape(len(scenes), -1)
+        readings[paper] = np.asarray(obs["ft"])
+    return readings
+
+
+def raw_channels(ft):
+    """(n, 3) fx, fz, my of (n, 6) readings."""
+    return ft[:, [0, 2, 4]]
+
+
+def friction_ratio(ft):
+    """(n,) fx / fz of (n, 6) readings: the friction the finger feels per newton it presses."""
+    return ft[:, 0] / ft[:, 2]
+
+
+def ranges_disjoint(readings, features=raw_channels):
+    """For each pair of papers in `readings` (ft_over_pages_and_tilts): is some feature's range
+    disjoint from the other paper's?"""
+    ranges = {}
+    for paper, ft in readings.items():
+        f = np.asarray(features(ft)).reshape(len(ft), -1)
         ranges[paper] = (f.min(axis=0), f.max(axis=0))
     out = {}
     for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
         (lo_a, hi_a), (lo_b, hi_b) = ranges[a], ranges[b]
         out[a, b] = bool(((hi_a < lo_b) | (hi_b < lo_a)).any())
     return out
-
-
-def friction_ratio(ft):
-    """(n,) fx / fz of (n, 6) readings: the friction the finger feels per newton it presses."""
-    return ft[:, 0] / ft[:, 2]
 
 
 def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
@@ -221,9 +234,10 @@ def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
     friction follows the paper, and the F/T averages the last 30 readings, which hold the pad
     sliding on the sheet at the end of its rub (README, "The swipe's F/T tells the papers
     apart")."""
-    disjoint = ft_ranges_disjoint(csim, friction_ratio)
+    readings = ft_over_pages_and_tilts(csim)
+    disjoint = ranges_disjoint(readings, friction_ratio)
     assert all(disjoint.values()), disjoint
-    raw = ft_ranges_disjoint(csim)
+    raw = ranges_disjoint(readings)
     assert raw["printer", "coated"], raw
 
 
@@ -231,9 +245,9 @@ def test_ft_of_the_paper_blind_finger_tells_no_papers_apart():
     """The finger of the model until 2026-12-22 (sim.physics_variant('paper_blind_finger'):
     friction 1.2 on every paper, F/T the mean of the last 10 readings, once the pad has come
     to rest): neither fx / fz nor a raw channel separates any pair of papers."""
-    blind = cmujoco.CSimulator(physics_variant("paper_blind_finger"))
-    for features in (friction_ratio, lambda ft: ft[:, [0, 2, 4]]):
-        disjoint = ft_ranges_disjoint(blind, features)
+    readings = ft_over_pages_and_tilts(cmujoco.CSimulator(physics_variant("paper_blind_finger")))
+    for features in (friction_ratio, raw_channels):
+        disjoint = ranges_disjoint(readings, features)
         assert not any(disjoint.values()), disjoint
 
 
@@ -253,10 +267,10 @@ def test_ft_contact_variant_tells_the_papers_apart():
     """The opt-in variant (sim.physics_variant('ft_contact')): the friction the finger feels,
     fx / fz, separates all three papers over pages and tilts. Its raw channels separate
     printer from the other two (coated and plastic overlap)."""
-    variant = cmujoco.CSimulator(physics_variant("ft_contact"))
-    disjoint = ft_ranges_disjoint(variant, friction_ratio)
+    readings = ft_over_pages_and_tilts(cmujoco.CSimulator(physics_variant("ft_contact")))
+    disjoint = ranges_disjoint(readings, friction_ratio)
     assert all(disjoint.values()), disjoint
-    raw = ft_ranges_disjoint(variant)
+    raw = ranges_disjoint(readings)
     assert raw["printer", "coated"] and raw["printer", "plastic"], raw
 
 

@@ -4,6 +4,7 @@
     python train.py --preset gpu --out runs/gpu
     python train.py --resume runs/cpu        # continue from the newest finished checkpoint
     python train.py --set sac.learning_rate=1e-3 --set num_envs=32
+    python train.py --set sim.geometry.n_links=8 --set sim.backend=jax
     python train.py --no-prop                # the Flipbot-w/o prop ablation
     python train.py --sweep examples/sweep.toml --out runs/sweep   # a batched sweep (README)
     python train.py --sweep examples/sweep.toml --resume runs/sweep    # after a crash
@@ -15,43 +16,35 @@ Several hosts: start the same command on each with --coordinator HOST:PORT
 from __future__ import annotations
 
 import argparse
-import ast
 import json
 import sys
 from pathlib import Path
 
 
-def parse_set(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise ValueError(f"--set expects key=value, got {item!r}")
-        k, v = item.split("=", 1)
-        try:
-            out[k.strip()] = ast.literal_eval(v)
-        except (ValueError, SyntaxError):
-            out[k.strip()] = v
-    return out
+def parser() -> argparse.ArgumentParser:
+    from flipbot_jax import cli
+    from flipbot_jax.training.config import TrainConfig
 
-
-def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--preset", default="cpu", help="cpu | gpu | tiny")
     ap.add_argument("--out", default=None, help="output folder (default runs/PRESET)")
     ap.add_argument("--resume", default=None, metavar="OUT", help="resume the run in OUT")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a config field (dotted for nested: sac.batch_size=128)")
+    cli.add_set_flag(ap, TrainConfig(), what="training config")
     ap.add_argument("--no-prop", action="store_true", help="zeros in place of F/T")
     ap.add_argument("--seed", type=int, default=None)
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--no-progress", action="store_true",
+                    help="no progress bar: a line on stderr every 20 s instead")
     ap.add_argument("--sweep", default=None, metavar="SWEEP.toml",
                     help="train every member of a sweep file in batched programs")
     ap.add_argument("--coordinator", default=None, metavar="HOST:PORT",
                     help="jax.distributed coordinator address (multi-host)")
     ap.add_argument("--num-processes", type=int, default=None)
     ap.add_argument("--process-id", type=int, default=None)
-    args = ap.parse_args(argv)
+    return ap
 
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
     if args.coordinator is not None:
         if args.num_processes is None or args.process_id is None:
             print("train.py: error: --coordinator needs --num-processes and --process-id",
@@ -76,38 +69,46 @@ def run_job(args) -> int:
     if args.sweep is not None:
         return run_sweep(args)
 
-    from flipbot_jax import training
+    from flipbot_jax import config_io
+    from flipbot_jax.training import config, outputs, run
 
     try:
-        if args.preset not in training.PRESETS:
-            raise ValueError(f"unknown preset {args.preset!r}: use one of {sorted(training.PRESETS)}")
-        overrides = parse_set(args.set)
+        if args.preset not in config.PRESETS:
+            raise ValueError(f"unknown preset {args.preset!r}: use one of "
+                             f"{sorted(config.PRESETS)}")
+        overrides = config_io.parse_set(args.set)
         if args.no_prop:
             overrides["sac.no_prop"] = True
         if args.seed is not None:
             overrides["seed"] = args.seed
-        cfg = training.with_overrides(training.PRESETS[args.preset], overrides)
+        cfg = config.with_overrides(config.PRESETS[args.preset], overrides)
+        out = Path(args.resume or args.out
+                   or f"runs/{args.preset}{'_no_prop' if args.no_prop else ''}")
+        if args.resume:
+            cfg_path = out / "config.json"
+            if not cfg_path.exists():
+                raise ValueError(f"{out} holds no config.json to resume")
+            try:
+                saved = json.loads(cfg_path.read_text())
+            except json.JSONDecodeError as err:
+                raise ValueError(f"{cfg_path} is not valid JSON: {err}") from None
+            cfg = config.with_overrides(config.TrainConfig.from_dict(saved), overrides)
     except ValueError as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
-    out = Path(args.resume or args.out or f"runs/{args.preset}{'_no_prop' if args.no_prop else ''}")
-    if args.resume:
-        cfg_path = out / "config.json"
-        if not cfg_path.exists():
-            print(f"train.py: error: {out} holds no config.json to resume", file=sys.stderr)
-            return 2
-        saved = training.TrainConfig.from_dict(json.loads(cfg_path.read_text()))
-        cfg = training.with_overrides(saved, overrides)
-    else:
-        out.mkdir(parents=True, exist_ok=True)
-    training.write_json(out / "config.json", cfg.to_dict())   # atomic: a resume reads it
-    summary = training.train(cfg, out, resume=bool(args.resume), progress=not args.no_progress)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"train.py: {args.preset if not args.resume else 'resumed'} run on physics backend "
+          f"{cfg.sim.backend!r}, {cfg.num_envs} environments, {cfg.iterations} iterations, "
+          f"into {out}", file=sys.stderr)
+    outputs.write_json(out / "config.json", cfg.to_dict())   # atomic: a resume reads it
+    summary = run.train(cfg, out, resume=bool(args.resume), progress=not args.no_progress)
     print(json.dumps(summary))
     return 0
 
 
 def run_sweep(args) -> int:
-    from flipbot_jax import sweep
+    from flipbot_jax import config_io
+    from flipbot_jax.training import sweep
 
     if args.no_prop or args.seed is not None or (args.resume and args.out
                                                    and args.resume != args.out):
@@ -117,7 +118,7 @@ def run_sweep(args) -> int:
         return 2
     out = Path(args.resume or args.out or f"runs/sweep_{Path(args.sweep).stem}")
     try:
-        spec = sweep.load_sweep(Path(args.sweep), parse_set(args.set))
+        spec = sweep.load_sweep(Path(args.sweep), config_io.parse_set(args.set))
         if args.resume:
             sweep.read_progress(out, spec)
     except ValueError as err:

@@ -1,24 +1,30 @@
-"""Every action of the grid from the same post-swipe state: how many sheets does each take?
+"""Every action of the grid from the same post-swipe state: how many sheets does each take, on a
+backend and on the reference (C MuJoCo float64 at 100 / 50 solver iterations), and do they agree?
 
-    python bench/action_landscape.py --scenario book --paper printer --tilt 0 --json
-    python bench/action_landscape.py --physics both --json      # adds 'agreement'
-    python bench/action_landscape.py --table --json             # best action per paper x tilt
-    python bench/action_landscape.py --table --physics c --closed-only --pages 0,25,50 \
-        --c-iterations 16 --c-ls-iterations 10 --json           # every action over 27 states
-    python bench/action_landscape.py --physics c --closed-only --z-mm=-16,-5 --json   # deeper
+    python bench/action_landscape.py --closed-only --json             # book / printer / 0 deg
+    python bench/action_landscape.py --backend warp --set sim.warp.determinism=order --json
+    python bench/action_landscape.py --backend c --reference none --table --json   # 9 scenes
+    python bench/action_landscape.py --z-offsets-um=-0.2,-0.1,0,0.1,0.2 --json      # spread
 
-With C MuJoCo the JSON also gives `second_sheet_drag_by_z_mm`, how far the sheet under the top
-one followed the finger at each press depth (mean over the other coordinates).
+The outcome of each action comes from the simulated physics. `counts` tallies none / one /
+several (dropped counts as none), `counts_by_z` the same for each press depth of the grid,
+`best_action` is the grid action that singulates with the largest margin (the centre of the
+widest one-sheet band in z). With a reference, `agreement` is the share of actions with the
+same none / one / several, and `disagreements` lists the others.
 
-The outcome of each action comes from the simulated physics (MJX and/or C MuJoCo); `counts`
-tallies none / one / several (dropped counts as none), `counts_by_z` the same for each press
-depth of the grid, `best_action` is the grid action that singulates with the largest margin (the
-centre of the widest one-sheet band in z).
+`--z-offsets-um` moves the gripper's z calibration (the scene's traced `pad_offset_m[1]`) by
+each offset and runs both physics at each: `agreement` min / mean / max over the offsets,
+`self_agreement` of each physics against itself, pairwise (how much of the grid such a shift
+decides in C's float64 itself), `median_outcome_agreement` (of each action's median outcome
+over the offsets), `unsettled_actions` (not the same at every offset) and how many of the
+middle offset's disagreements sit on such actions.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import itertools
 import json
 import os
 import sys
@@ -26,10 +32,11 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from arglists import add_impl_flags, impl_config, int_list, with_overrides  # noqa: E402
+from common import add_sim_flags, int_list, settings, sim_config  # noqa: E402
+
+MAX_OFFSET_UM = 1000.0
 
 
 def parse_args(argv=None):
@@ -38,51 +45,32 @@ def parse_args(argv=None):
     ap.add_argument("--paper", default="printer")
     ap.add_argument("--tilt", type=float, default=0.0)
     ap.add_argument("--page", type=int, default=0)
-    ap.add_argument("--physics", choices=("mjx", "c", "both"), default="mjx")
-    ap.add_argument("--x64", action="store_true", help="MJX in float64")
-    ap.add_argument("--iterations", type=int, default=None, help="solver iterations (MJX)")
-    ap.add_argument("--ls-iterations", type=int, default=None)
-    ap.add_argument("--c-iterations", type=int, default=100)
-    ap.add_argument("--c-ls-iterations", type=int, default=50)
-    ap.add_argument("--c-solver", default="Newton",
-                    help="C MuJoCo's constraint solver (the reference; Newton or CG, "
-                         "flipbot_jax.mjcf.SOLVERS), whatever the model's "
-                         "(`--geometry '{\"solver\": \"CG\"}'` sets MJX's)")
+    add_sim_flags(ap)
+    ap.add_argument("--reference", choices=("c", "none"), default="c",
+                    help="the physics compared against: C MuJoCo float64 (default) or none")
+    ap.add_argument("--reference-solver", default="100,50", metavar="ITER,LS",
+                    help="the reference's Newton and line-search iterations (default 100,50)")
     ap.add_argument("--closed-only", action="store_true",
                     help="only actions that close the gripper (open ones take nothing)")
     ap.add_argument("--coarse", action="store_true", help="x 3 x z 13 x theta 2 (quick look)")
     ap.add_argument("--z-mm", default=None,
                     help="LOW,HIGH press depths of the grid in mm, 1 mm apart (default: the "
-                         "paper's -6,6); e.g. --z-mm=-16,-5 presses deeper than the paper did")
+                         "paper's -6,6)")
     ap.add_argument("--repeats", type=int, default=1,
                     help="copies of each action in the batch (checks identical outcomes)")
-    ap.add_argument("--physics-variant", default="default",
-                    help="a name in flipbot_jax.sim.PHYSICS_VARIANTS (flipbot_jax.sim.physics_variant); the JSON "
-                         "overrides below apply on top of it")
-    ap.add_argument("--geometry", default="{}",
-                    help="JSON overrides of StackGeometry fields, e.g. '{\"solimp\": \"0.9 0.95 0.001 0.5 2\"}'")
-    ap.add_argument("--physics-config", default="{}", help="JSON overrides of PhysicsConfig")
-    ap.add_argument("--motion", default="{}", help="JSON overrides of MotionConfig")
-    ap.add_argument("--camera", default="{}", help="JSON overrides of the DepthCamera")
     ap.add_argument("--table", action="store_true",
-                    help="best action for each paper x tilt of the book (9 combinations)")
-    ap.add_argument("--pages", default=None,
-                    help="with --table: comma-separated pages, each scene at each (a screen "
-                         "of every action over whole books' states)")
-    add_impl_flags(ap)
-    ap.add_argument("--contact-check", action="store_true",
-                    help="C MuJoCo: also step each action one step at a time and count, per "
-                         "outcome, the attempts in which two sheets' capsules crossed "
-                         "(`crossed_by_outcome`; CSimulator.crossed_sheet_contacts)")
+                    help="every paper x tilt of the book (9 scenes), at --pages")
+    ap.add_argument("--pages", default=None, help="with --table: comma-separated pages")
     ap.add_argument("--plot", default=None,
-                    help="with --table: PNG of none / one / several against press depth, one "
-                         "panel per paper x tilt")
+                    help="with --table: PNG of none / one / several against press depth")
+    ap.add_argument("--z-offsets-um", default=None,
+                    help="an odd number (>= 3) of z calibration offsets (um): the spread")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    if args.contact_check and args.physics == "mjx":
-        ap.error("--contact-check steps C MuJoCo: use --physics c or both")
     if args.plot and not args.table:
         ap.error("--plot needs --table")
+    if args.repeats < 1:
+        ap.error("--repeats must be >= 1")
     if args.z_mm is not None:
         try:
             lo, hi = (int(v) for v in args.z_mm.split(","))
@@ -91,95 +79,67 @@ def parse_args(argv=None):
         except ValueError:
             ap.error(f"--z-mm takes LOW,HIGH integers (mm) with LOW <= HIGH, got {args.z_mm!r}")
         args.z_mm = (lo, hi)
+    solver = int_list(args.reference_solver, "--reference-solver", 1)
+    if len(solver) != 2:
+        ap.error(f"--reference-solver takes ITER,LS, got {args.reference_solver!r}")
+    args.reference_solver = tuple(solver)
+    if args.z_offsets_um is not None:
+        if args.table or args.reference == "none":
+            ap.error("--z-offsets-um runs one scene against the reference")
+        try:
+            args.z_offsets_um = parse_offsets(args.z_offsets_um)
+        except ValueError as err:
+            ap.error(str(err))
     return args
 
 
-def make_sim_config(args):
-    from flipbot_jax.sim import physics_variant
-
-    return with_overrides(physics_variant(args.physics_variant), geometry=args.geometry,
-                          physics=args.physics_config, motion=args.motion,
-                          camera=args.camera).with_solver(args.iterations, args.ls_iterations)
+def parse_offsets(text: str) -> list[float]:
+    """'-0.1,0,0.1' -> offsets in um, sorted: an odd number (>= 3) of distinct finite values
+    within 1000 um (an odd count gives each action a median outcome)."""
+    try:
+        offsets = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--z-offsets-um takes comma-separated numbers, got {text!r}") from None
+    if len(offsets) < 3 or len(offsets) % 2 == 0:
+        raise ValueError(f"--z-offsets-um needs an odd number (>= 3) of offsets, got {text!r}")
+    if len(set(offsets)) != len(offsets):
+        raise ValueError(f"--z-offsets-um repeats an offset: {text!r}")
+    if not all(np.isfinite(v) and abs(v) <= MAX_OFFSET_UM for v in offsets):
+        raise ValueError(f"--z-offsets-um must be finite and within {MAX_OFFSET_UM:g} um, "
+                         f"got {text!r}")
+    return sorted(offsets)
 
 
 def grid_actions(args):
-    from flipbot_jax.actions import ActionGrid
+    from flipbot_jax.env.actions import ActionGrid
 
     z = {} if args.z_mm is None else dict(z_mm=tuple(float(v) for v in args.z_mm),
                                           z_steps=args.z_mm[1] - args.z_mm[0] + 1)
     grid = ActionGrid(x_steps=3, theta_steps=2, **z) if args.coarse else ActionGrid(**z)
-    values = grid.all_values(closed_only=args.closed_only)
-    return grid, values
+    return grid, grid.all_values(closed_only=args.closed_only)
 
 
-_COMPILED = {}
+def reference_config(sim_cfg, args):
+    from flipbot_jax.physics.mjcf import SolverConfig
+
+    it, ls = args.reference_solver
+    return dataclasses.replace(sim_cfg, backend="c", solver=SolverConfig(
+        timestep_s=sim_cfg.solver.timestep_s, iterations=it, ls_iterations=ls))
 
 
-def _mjx_runner(sim_cfg):
-    """One compiled program per simulator config: the scene is traced, so it serves them all."""
-    if sim_cfg in _COMPILED:
-        return _COMPILED[sim_cfg]
+def landscape(physics, scene, actions_si, repeats: int = 1) -> dict:
+    """One swipe, then every action (each `repeats` times) from the state it left."""
     import jax
 
-    from flipbot_jax import attempt as attempt_lib
-    from flipbot_jax import swipe as swipe_lib
-    from flipbot_jax.sim import Simulator
+    from flipbot_jax.env.landscape import every_action
 
-    sim = Simulator(sim_cfg)
-
-    @jax.jit
-    def run(p, acts, key):
-        m = sim.scene_model(p)
-        sw = swipe_lib.swipe(sim, m, p, key)
-        out = jax.vmap(lambda a: attempt_lib.attempt(sim, m, sw.data, p, sw.end_pose, a))(acts)
-        return sw.obs.ft, out
-
-    _COMPILED[sim_cfg] = run
-    return run
-
-
-def landscape_mjx(sim_cfg, scene, actions_si, repeats, key_seed=0):
-    import jax
-    import jax.numpy as jnp
-
-    run = _mjx_runner(sim_cfg)
-    p = jax.tree.map(jnp.asarray, scene)
-    acts = jnp.asarray(np.repeat(actions_si, repeats, axis=0))
     t0 = time.time()
-    ft, out = run(p, acts, jax.random.PRNGKey(key_seed))
-    jax.block_until_ready(out)
-    wall = time.time() - t0
+    sw, out = every_action(physics, scene, np.repeat(actions_si, repeats, axis=0))
     moved = np.asarray(out.sheets_moved).reshape(len(actions_si), repeats)
-    modes = np.asarray(out.mode).reshape(len(actions_si), repeats)
-    return dict(moved=moved[:, 0], modes=modes[:, 0], ft=np.asarray(ft).tolist(), wall_s=wall,
-                identical=bool((moved == moved[:, :1]).all()),
+    return dict(moved=moved[:, 0], ft=np.asarray(sw.obs.ft).tolist(), wall_s=time.time() - t0,
                 identical_fraction=float((moved == moved[:, :1]).all(axis=1).mean()),
-                diverged=int(np.asarray(out.diverged).sum()), device=str(jax.devices()[0]))
-
-
-def landscape_c(sim_cfg, scene, actions_si, iterations, ls_iterations, contact_check=False,
-                solver="Newton"):
-    from flipbot_jax.cmujoco import CSimulator
-
-    c = CSimulator(sim_cfg.with_solver(solver=solver), solver_iterations=iterations,
-                   ls_iterations=ls_iterations)
-    t0 = time.time()
-    out, obs = c.every_action(scene, actions_si, np.random.default_rng(0))
-    r = dict(moved=np.asarray(out.sheets_moved), modes=np.asarray(out.mode),
-             final_drag_m=np.asarray(out.final_drag_m),
-             ft=obs["ft"][0].tolist(), wall_s=time.time() - t0,
-             diverged=int(np.asarray(out.diverged).sum()))
-    if contact_check:
-        models, states, _, ends, _ = c.swipe([scene], np.random.default_rng(0))
-        r["crossed"] = np.array([c.crossed_sheet_contacts(models[0], states[0], ends[0], a) > 0
-                                 for a in actions_si])
-    return r
-
-
-def crossed_by_outcome(moved, crossed):
-    """{outcome: [attempts, of which with crossed sheet capsules]}."""
-    return {name: [int(mask.sum()), int((mask & crossed).sum())]
-            for name, mask in outcome_masks(moved)}
+                diverged=int(np.asarray(out.diverged).sum()) + int(sw.diverged),
+                device=str(jax.devices()[0].device_kind))
 
 
 def outcome_class(moved) -> np.ndarray:
@@ -188,40 +148,25 @@ def outcome_class(moved) -> np.ndarray:
     return np.clip(np.asarray(moved), 0, 2)
 
 
-def outcome_masks(moved):
-    """(name, mask) for none / one / several (dropped counts as none)."""
-    return (("none", moved == 0), ("one", moved == 1), ("several", moved >= 2))
-
-
-def summarise(values, moved):
-    counts = {name: int(mask.sum()) for name, mask in outcome_masks(moved)}
-    return counts, best_action(values, moved)
+def counts(moved) -> dict:
+    c = outcome_class(moved)
+    return {"none": int((c == 0).sum()), "one": int((c == 1).sum()), "several": int((c == 2).sum())}
 
 
 def counts_by_z(values, moved):
     """{z in mm: [none, one, several]} over the grid's other coordinates."""
-    return {f"{z:g}": [int(((values[:, 1] == z) & mask).sum()) for _, mask in outcome_masks(moved)]
-            for z in sorted(set(values[:, 1].tolist()))}
-
-
-def second_sheet_drag_by_z(values, final_drag_m):
-    """{z in mm: mean final drag of the second sheet (mm)} over the grid's other coordinates:
-    how far the sheet under the top one followed the finger, separated (> the drag threshold)
-    or not."""
-    drag = np.asarray(final_drag_m)[:, 1] * 1e3
-    return {f"{z:g}": round(float(drag[values[:, 1] == z].mean()), 2)
+    c = outcome_class(moved)
+    return {f"{z:g}": [int(((values[:, 1] == z) & (c == k)).sum()) for k in range(3)]
             for z in sorted(set(values[:, 1].tolist()))}
 
 
 def best_action(values, moved):
     """Grid action inside the widest one-sheet band along z (ties: the smallest |x|, theta)."""
     best, best_key = None, None
-    keys = {tuple(v[[0, 2, 3]]) for v in values}
-    for x, th, close in sorted(keys):
+    for x, th, close in sorted({tuple(v[[0, 2, 3]]) for v in values}):
         sel = (values[:, 0] == x) & (values[:, 2] == th) & (values[:, 3] == close)
-        z, ok = values[sel, 1], moved[sel] == 1
-        order = np.argsort(z)
-        z, ok = z[order], ok[order]
+        order = np.argsort(values[sel, 1])
+        z, ok = values[sel, 1][order], (moved[sel] == 1)[order]
         run_start, run = None, 0
         for i in range(len(z) + 1):
             if i < len(z) and ok[i]:
@@ -229,59 +174,101 @@ def best_action(values, moved):
                 run += 1
             else:
                 if run:
-                    mid = z[run_start + (run - 1) // 2]
                     key = (run, -abs(x), -th)
                     if best_key is None or key > best_key:
-                        best_key, best = key, [float(x), float(mid), float(th), float(close)]
+                        best_key = key
+                        best = [float(x), float(z[run_start + (run - 1) // 2]), float(th),
+                                float(close)]
                 run = 0
     return best
 
 
-def one_landscape(args, scenario, paper, tilt):
+def pairwise_agreement(classes: list[np.ndarray]) -> dict:
+    pairs = [float((a == b).mean()) for a, b in itertools.combinations(classes, 2)]
+    return {"min": min(pairs), "mean": float(np.mean(pairs))}
+
+
+def unsettled(classes: list[np.ndarray]) -> np.ndarray:
+    """Actions whose outcome is not the same at every offset."""
+    stacked = np.stack(classes)
+    return (stacked != stacked[:1]).any(axis=0)
+
+
+def spread(classes_mjx: list[np.ndarray], classes_c: list[np.ndarray]) -> dict:
+    """The spread's figures (module docstring) from each offset's outcome classes; the middle
+    offset's disagreements are broken down."""
+    per = [float((m == c).mean()) for m, c in zip(classes_mjx, classes_c)]
+    med_mjx = np.median(np.stack(classes_mjx), axis=0)
+    med_c = np.median(np.stack(classes_c), axis=0)
+    middle = len(classes_c) // 2
+    parted = classes_mjx[middle] != classes_c[middle]
+    unsettled_mjx, unsettled_c = unsettled(classes_mjx), unsettled(classes_c)
+    either = unsettled_mjx | unsettled_c
+    return {"agreement": {"min": min(per), "mean": float(np.mean(per)), "max": max(per)},
+            "self_agreement": {"backend": pairwise_agreement(classes_mjx),
+                               "reference": pairwise_agreement(classes_c)},
+            "median_outcome_agreement": float((med_mjx == med_c).mean()),
+            "per_offset_agreement": per,
+            "unsettled_actions": {"backend": int(unsettled_mjx.sum()),
+                                  "reference": int(unsettled_c.sum()),
+                                  "either": int(either.sum())},
+            "middle_offset_disagreements": {"all": int(parted.sum()),
+                                            "unsettled_in_either": int((parted & either).sum())}}
+
+
+def one_scene(args, physics, reference, scenario, paper, tilt, page) -> dict:
     from flipbot_jax.papers import load_paper
-    from flipbot_jax.scene import nominal_scene
+    from flipbot_jax.physics.scene import nominal_scene
 
     grid, values = grid_actions(args)
-    sim_cfg = impl_config(make_sim_config(args), args, len(values) * args.repeats)
-    scene = nominal_scene(scenario, load_paper(paper), tilt, page=args.page)
-    actions_si = grid.physical(values)
-    result = {"scenario": scenario, "paper": paper, "tilt": tilt, "page": args.page,
-              "n_actions": len(values)}
-    runs = {}
-    if args.physics in ("mjx", "both"):
-        runs["mjx"] = landscape_mjx(sim_cfg, scene, actions_si, args.repeats)
-    if args.physics in ("c", "both"):
-        runs["c"] = landscape_c(sim_cfg, scene, actions_si, args.c_iterations,
-                                args.c_ls_iterations, args.contact_check, args.c_solver)
+    scene = nominal_scene(scenario, load_paper(paper), tilt, page=page)
+    actions = grid.physical(values)
+    runs = {"backend": landscape(physics, scene, actions, args.repeats)}
+    if reference is not None:
+        runs["reference"] = landscape(reference, scene, actions)
+    out = {"scenario": scenario, "paper": paper, "tilt": tilt, "page": page,
+           "n_actions": len(values)}
     for name, r in runs.items():
-        counts, best = summarise(values, r["moved"])
-        entry = {"counts": counts, "counts_by_z": counts_by_z(values, r["moved"]),
-                 "best_action": best, "wall_s": round(r["wall_s"], 2),
-                 "diverged": r["diverged"], "ft_after_swipe": r["ft"]}
-        if "final_drag_m" in r:
-            entry["second_sheet_drag_by_z_mm"] = second_sheet_drag_by_z(values, r["final_drag_m"])
-        if "crossed" in r:
-            entry["crossed_by_outcome"] = crossed_by_outcome(r["moved"], r["crossed"])
-        if "identical" in r:
-            entry["identical_in_batch"] = r["identical"]
-            entry["identical_fraction"] = r["identical_fraction"]   # of actions, over repeats
-            entry["device"] = r["device"]
-        result[name] = entry
-    main = runs.get("mjx") or runs["c"]
-    result["counts"] = result["mjx" if "mjx" in runs else "c"]["counts"]
-    result["counts_by_z"] = result["mjx" if "mjx" in runs else "c"]["counts_by_z"]
-    result["best_action"] = result["mjx" if "mjx" in runs else "c"]["best_action"]
-    if len(runs) == 2:
-        mjx_moved, c_moved = runs["mjx"]["moved"], runs["c"]["moved"]
-        same = outcome_class(mjx_moved) == outcome_class(c_moved)
-        result["agreement"] = float(same.mean())
-        result["agreement_exact_count"] = float((mjx_moved == c_moved).mean())
-        result["disagreements"] = [{"action": values[i].tolist(),   # grid values (mm, deg, close)
-                                    "mjx": int(mjx_moved[i]), "c": int(c_moved[i])}
-                                   for i in np.nonzero(~same)[0]]
-    result["moved"] = main["moved"].tolist()
-    result["action_values"] = values.tolist()
-    return result
+        out[name] = {"counts": counts(r["moved"]), "counts_by_z": counts_by_z(values, r["moved"]),
+                     "best_action": best_action(values, r["moved"]),
+                     "wall_s": round(r["wall_s"], 2), "diverged": r["diverged"],
+                     "identical_fraction": r["identical_fraction"], "ft_after_swipe": r["ft"],
+                     "device": r["device"]}
+    if reference is not None:
+        a, b = runs["backend"]["moved"], runs["reference"]["moved"]
+        same = outcome_class(a) == outcome_class(b)
+        out["agreement"] = float(same.mean())
+        out["disagreements"] = [{"action": values[i].tolist(), "backend": int(a[i]),
+                                 "reference": int(b[i])} for i in np.nonzero(~same)[0]]
+    out["moved"] = {k: r["moved"].tolist() for k, r in runs.items()}
+    out["action_values"] = values.tolist()
+    return out
+
+
+def offsets_spread(args, physics, reference) -> dict:
+    from flipbot_jax.papers import load_paper
+    from flipbot_jax.physics.scene import nominal_scene
+
+    grid, values = grid_actions(args)
+    base = nominal_scene(args.scenario, load_paper(args.paper), args.tilt, page=args.page)
+    classes = {"backend": [], "reference": []}
+    runs = []
+    for um in args.z_offsets_um:
+        scene = base.replace(pad_offset_m=base.pad_offset_m + [0.0, um * 1e-6])
+        r = {"z_offset_um": um}
+        for name, phys in (("backend", physics), ("reference", reference)):
+            got = landscape(phys, scene, grid.physical(values),
+                            args.repeats if name == "backend" else 1)
+            classes[name].append(outcome_class(got["moved"]))
+            r[f"{name}_counts"] = counts(got["moved"])
+            r[f"{name}_moved"] = got["moved"].tolist()
+        r["agreement"] = float((classes["backend"][-1] == classes["reference"][-1]).mean())
+        runs.append(r)
+        print(f"z offset {um:+g} um: agreement {r['agreement']:.4f}", file=sys.stderr, flush=True)
+    return {"scenario": args.scenario, "paper": args.paper, "tilt": args.tilt, "page": args.page,
+            "n_actions": len(values), "z_offsets_um": args.z_offsets_um, "runs": runs,
+            **spread(classes["backend"], classes["reference"]),
+            "action_values": values.tolist()}
 
 
 def plot_depth_profiles(rows, path):
@@ -291,14 +278,15 @@ def plot_depth_profiles(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    papers = sorted({r["paper"] for r in rows}, key=[r["paper"] for r in rows].index)
+    papers = list(dict.fromkeys(r["paper"] for r in rows))
     tilts = sorted({r["tilt"] for r in rows})
     fig, axes = plt.subplots(len(papers), len(tilts), figsize=(3.2 * len(tilts),
                              2.4 * len(papers)), sharex=True, sharey=True, squeeze=False)
     for r in rows:
         ax = axes[papers.index(r["paper"])][tilts.index(r["tilt"])]
-        z = np.array([float(k) for k in r["counts_by_z"]])
-        c = np.array(list(r["counts_by_z"].values()))
+        by_z = r["backend"]["counts_by_z"]
+        z = np.array([float(k) for k in by_z])
+        c = np.array(list(by_z.values()))
         bottom = np.zeros(len(z))
         for i, (label, colour) in enumerate((("none", "0.75"), ("one", "tab:green"),
                                              ("several", "tab:red"))):
@@ -315,57 +303,39 @@ def plot_depth_profiles(rows, path):
     plt.close(fig)
 
 
-def solver_settings(args) -> dict:
-    g = make_sim_config(args).geometry
-    return {"mjx_precision": "float64" if args.x64 else "float32",
-            "mjx_solver": g.solver, "c_solver": args.c_solver,
-            "mjx_iterations": g.solver_iterations, "mjx_ls_iterations": g.ls_iterations,
-            "mjx_impl": args.impl,
-            "warp_determinism": args.warp_determinism,
-            "c_iterations": args.c_iterations, "c_ls_iterations": args.c_ls_iterations,
-            "timestep_s": g.timestep_s}
-
-
 def main(argv=None):
     args = parse_args(argv)
-    if args.x64:
-        import jax
+    _, values = grid_actions(args)
+    sim_cfg = sim_config(args, len(values) * args.repeats)
 
-        jax.config.update("jax_enable_x64", True)
-    if args.table:
-        rows, ones = [], []
+    from flipbot_jax.physics.backend import make_physics
+
+    physics = make_physics(sim_cfg)
+    reference = (None if args.reference == "none"
+                 else make_physics(reference_config(sim_cfg, args)))
+    info = {"settings": settings(sim_cfg),
+            "reference_settings": None if reference is None else settings(reference.cfg)}
+    if args.z_offsets_um is not None:
+        out = offsets_spread(args, physics, reference) | info
+    elif args.table:
         pages = int_list(args.pages, "--pages", 0) if args.pages else [args.page]
+        rows = []
         for paper in ("printer", "coated", "plastic"):
             for tilt in (0.0, 30.0, 60.0):
                 for page in pages:
-                    args.page = page
-                    r = one_landscape(args, "book", paper, tilt)
-                    ones.append(np.array(r["moved"]) == 1)
-                    rows.append({k: r[k] for k in ("paper", "tilt", "page", "counts",
-                                                   "counts_by_z", "best_action")}
-                                | ({"agreement": r["agreement"]} if "agreement" in r else {})
-                                | {k: r["c"][k] for k in ("second_sheet_drag_by_z_mm",
-                                                          "crossed_by_outcome")
-                                   if k in r.get("c", {})})
-                    print(f"{paper:8s} {tilt:4.0f} page {page:3d}  {r['counts']}  "
-                          f"best {r['best_action']}", file=sys.stderr, flush=True)
-        bests = {tuple(r["best_action"]) if r["best_action"] else None for r in rows}
-        mean_one = np.mean(ones, axis=0)
-        values = np.array(r["action_values"])
-        out = {"table": rows, "distinct_best_actions": len(bests),
-               "best_fixed_action_overall": values[int(np.argmax(mean_one))].tolist(),
-               "best_fixed_action_mean_success": float(mean_one.max()),
-               "single_action_best_everywhere": len(bests) == 1,
-               "pages": pages,
-               "top_fixed_actions": [[values[i].tolist(), float(mean_one[i])]
-                                     for i in np.argsort(-mean_one, kind="stable")[:25]],
-               "settings": solver_settings(args)}
+                    r = one_scene(args, physics, reference, "book", paper, tilt, page)
+                    rows.append({k: v for k, v in r.items()
+                                 if k not in ("moved", "action_values", "disagreements")})
+                    print(f"{paper:8s} {tilt:4.0f} page {page:3d}  {r['backend']['counts']}"
+                          f"  best {r['backend']['best_action']}", file=sys.stderr, flush=True)
+        best = {tuple(r["backend"]["best_action"] or ()) for r in rows}
+        out = {"table": rows, "distinct_best_actions": len(best), "pages": pages} | info
         if args.plot:
             plot_depth_profiles(rows, args.plot)
             out["plot"] = args.plot
     else:
-        out = one_landscape(args, args.scenario, args.paper, args.tilt)
-        out["settings"] = solver_settings(args)
+        out = one_scene(args, physics, reference, args.scenario, args.paper, args.tilt,
+                        args.page) | info
     if args.json:
         print(json.dumps(out))
     else:

@@ -1,9 +1,9 @@
-"""Tracing and XLA compilation time of the MJX environment's reset and step.
+"""Tracing and XLA compilation time of the environment's reset and step on a backend.
 
-    python bench/compile_time.py --json [--batch 4] [--motion short|default]
+    python bench/compile_time.py --json [--backend jax] [--batch 4] [--motion short|default]
 
 Prints one JSON line: device, batch, motion, and for `reset` (settle + swipe), `step`
-(attempt + the next swipe) and `advance` (both in one program, as the MJX table and the
+(attempt + the next swipe) and `advance` (both in one program, as the table and the
 environment tests compile them) the seconds to trace and lower (`trace_s`) and to compile
 (`compile_s`). `--motion short` is the phase lengths of the environment tests.
 """
@@ -11,35 +11,40 @@ environment tests compile them) the seconds to trace and lower (`trace_s`) and t
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from common import add_sim_flags, settings, sim_config  # noqa: E402
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--motion", choices=("short", "default"), default="short")
+    add_sim_flags(ap)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.batch < 1:
         ap.error("--batch must be a positive integer")
+    sim_cfg = sim_config(args, args.batch)
 
     import jax
     import jax.numpy as jnp
 
-    from flipbot_jax import env as env_lib
-    from flipbot_jax import schedule
-    from flipbot_jax.sim import SimConfig
+    from flipbot_jax.env import env as env_lib
+    from flipbot_jax.physics import motion
 
-    motion = schedule.SHORT_MOTION if args.motion == "short" else schedule.MotionConfig()
-    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(motion=motion)))
+    if args.motion == "short":
+        sim_cfg = dataclasses.replace(sim_cfg, motion=motion.SHORT_MOTION)
+    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=sim_cfg))
     key = jax.random.PRNGKey(0)
     out = {"device": str(jax.devices()[0].device_kind), "batch": args.batch,
-           "motion": args.motion}
+           "motion": args.motion, **settings(sim_cfg)}
 
     def timed(name, fn, *fn_args):
         t0 = time.perf_counter()

@@ -22,9 +22,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 def fresh_export(folder: str) -> str:
     import jax
 
-    from flipbot_jax.export import export_policy
-    from flipbot_jax.sac import SAC, SACConfig
-    from flipbot_jax.training import PRESETS
+    from flipbot_jax.agents.sac.learner import SAC, SACConfig
+    from flipbot_jax.export.export import export_policy
+    from flipbot_jax.training.config import PRESETS
 
     sac = SAC(SACConfig(), (60, 60))
     state = sac.init(jax.random.PRNGKey(0), 64)

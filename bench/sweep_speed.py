@@ -28,8 +28,7 @@ def timed_group(members, sweep):
         print(f"sweep_speed: {len(members)} member(s), iteration {len(marks)} at "
               f"{marks[-1] - t0:.1f} s", file=sys.stderr, flush=True)
 
-    runner = sweep.GroupRunner(members)
-    sweep.train_group(runner, mark)
+    sweep.train_group(sweep.group_trainer(members), members, mark)
     total = time.time() - t0
     steady = (marks[-1] - marks[0]) / (len(marks) - 1) if len(marks) > 1 else None
     return dict(total_s=total, first_iteration_s=marks[0] - t0, steady_iteration_s=steady)
@@ -48,17 +47,17 @@ def main(argv=None):
     import jax
     import numpy as np
 
-    import train as train_cli
-    from flipbot_jax import sweep, training
+    from flipbot_jax import config_io
+    from flipbot_jax.training import config, sweep
 
-    base = training.with_overrides(training.PRESETS[args.preset], train_cli.parse_set(args.set))
+    base = config.with_overrides(config.PRESETS[args.preset], config_io.parse_set(args.set))
     rates = np.geomspace(3e-4, 1e-2, args.members) if args.members > 1 else [base.sac.learning_rate]
     spec = sweep.SweepSpec(base, (("sac.learning_rate", tuple(float(r) for r in rates)),), (0,))
     (group,) = spec.groups()
     single = timed_group(group[:1], sweep)
     many = timed_group(group, sweep)
     result = dict(device=jax.devices()[0].device_kind, devices=jax.device_count(),
-                  preset=args.preset, backend=base.backend, num_envs=base.num_envs,
+                  preset=args.preset, backend=base.sim.backend, num_envs=base.num_envs,
                   iterations=base.iterations, members=args.members,
                   single=single, sweep=many, ratio=many["total_s"] / single["total_s"],
                   steady_ratio=(many["steady_iteration_s"] / single["steady_iteration_s"]

@@ -5,7 +5,8 @@
 Prints one JSON object: the number of scenes, and for each table and for the per-scene mean
 over the tables the scenes where Flipbot >= w/o prop >= Flex&Flip (`order_holds`, and the
 scenes where it fails), each pair's count, the mean SR (%) per scenario and method, and
-Flipbot's largest book gap from printer paper to coated or plastic (`flipbot_jax.table.ranking_summary`).
+Flipbot's largest book gap from printer paper to coated or plastic
+(`flipbot_jax.evaluation.table.ranking_summary`).
 A table without a method (eval.py --no-flexflip) takes it from the tables that have it, if
 they give the same rows (Flex&Flip does not depend on training).
 """
@@ -19,7 +20,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from flipbot_jax.table import read_csv, ranking_summary  # noqa: E402
+from flipbot_jax.evaluation.table import read_csv, ranking_summary  # noqa: E402
 
 
 def fill_untrained(tables: list[list[dict]], method: str = "flexflip") -> list[list[dict]]:

@@ -22,27 +22,26 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--preset", default="gpu")
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--out", default=None)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--no-eval", action="store_true", help="skip the final evaluation")
-    ap.add_argument("--no-compile-ahead", action="store_true",
-                    help="compile the iteration after the reset, not beside it (MJX)")
     args = ap.parse_args(argv)
 
     import jax
 
-    import train as train_cli
-    from flipbot_jax import training
+    from flipbot_jax import config_io
+    from flipbot_jax.training import config, run
 
-    cfg = training.with_overrides(training.PRESETS[args.preset], train_cli.parse_set(args.set))
+    try:
+        cfg = config.with_overrides(config.PRESETS[args.preset], config_io.parse_set(args.set))
+    except (KeyError, ValueError) as err:
+        raise SystemExit(f"error: {err}") from None
     out = Path(args.out or tempfile.mkdtemp(prefix="train_speed_"))
     t0 = time.time()
-    summary = training.train(cfg, out, progress=False, export=False,
-                             final_eval=not args.no_eval,
-                             compile_ahead=not args.no_compile_ahead)
+    summary = run.train(cfg, out, progress=False, export=False, final_eval=not args.no_eval)
     total = time.time() - t0
     rows = list(csv.DictReader((out / "metrics.csv").open()))
     sr = [float(r["success_rate"]) for r in rows]
@@ -58,7 +57,7 @@ def main(argv=None):
     result = {
         "device": jax.devices()[0].device_kind,
         "preset": args.preset,
-        "backend": cfg.backend,
+        "backend": cfg.sim.backend,
         "num_envs": cfg.num_envs,
         "gradient_steps_per_iteration": cfg.gradient_steps,
         "attempts_per_s": n_att / dt if dt > 0 else None,
@@ -68,7 +67,6 @@ def main(argv=None):
         "attempts_to_90pct": int(float(rows[to90]["attempts"])) if to90 is not None else None,
         "final_training_success_rate": summary["final_success_rate"],
         "eval_success_rate": summary.get("eval_success_rate"),
-        "compile_ahead": not args.no_compile_ahead,
         "first_iteration_s": float(rows[0]["wall_s"]),
         "total_s": total,
     }

@@ -1,11 +1,11 @@
-"""An example controller loop for the real robot, runnable against the C MuJoCo scene.
+"""An example controller loop for the real robot, runnable against the simulated scene.
 
 Where the robot plugs in: `Robot.depth_crop()` (the wrist camera's 60x60 crop, metres),
 `Robot.swipe()` (zero the F/T sensor while hovering with open fingers, then descend,
 pressurise, rub and return the F/T reading: N and N*m, sensor frame; see the manifest),
 `Robot.execute(action)` (move, flip and report how many sheets moved: the robot's own check,
-page numbers by OCR in the paper). `SimulatedRobot` implements them with C MuJoCo; only NumPy
-and the exported module are needed by the loop itself.
+page numbers by OCR in the paper). `SimulatedRobot` implements them with the simulator (C
+MuJoCo); only NumPy and the exported module are needed by the loop itself.
 
     python examples/robot_loop.py EXPORT_DIR [--attempts 20] [--paper printer] [--tilt 0]
 """
@@ -29,35 +29,42 @@ def load_policy(folder: Path):
 
 
 class SimulatedRobot:
-    """Stand-in robot: a book in C MuJoCo. Replace these three methods on the real robot."""
+    """Stand-in robot: a book in the simulator. Replace these three methods on the real robot."""
 
     def __init__(self, paper: str, tilt: float, seed: int = 0):
         sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-        from flipbot_jax.cmujoco import CSimulator
-        from flipbot_jax.papers import load_paper
-        from flipbot_jax.sim import SimConfig
+        import jax
 
-        self.csim = CSimulator(SimConfig(), nthread=1)
+        from flipbot_jax.env.env import EnvConfig, PaperStackEnv, jitted_reset_and_step
+        from flipbot_jax.env.scenes import SceneDistribution
+        from flipbot_jax.papers import load_paper
+
+        self.jax = jax
+        noise = SceneDistribution(tilt_jitter_deg=0.0, property_noise=0.0)
+        env = PaperStackEnv(EnvConfig(scenes=noise))
+        self.reset_to, self.step, _ = jitted_reset_and_step(env)
+        self.grid, self.noise = env.cfg.grid, noise
         self.paper, self.tilt, self.page = load_paper(paper), tilt, 0
-        self.rng = np.random.default_rng(seed)
-        self._pending = None
+        self.key = jax.random.PRNGKey(seed)
+        self._state = None
 
     def depth_crop(self) -> np.ndarray:
-        from flipbot_jax.scene import nominal_scene
+        from flipbot_jax.physics.scene import nominal_scene, stack_scenes
 
-        scene = nominal_scene("book", self.paper, self.tilt, page=self.page, ft_noise_std=0.002,
-                              depth_noise_std_m=3e-4)
-        self._pending = (scene,) + tuple(self.csim.swipe([scene], self.rng))
-        return self._pending[3]["depth"][0]
+        scene = nominal_scene("book", self.paper, self.tilt, page=self.page,
+                              ft_noise_std=self.noise.ft_noise_std,
+                              depth_noise_std_m=self.noise.depth_noise_std_m)
+        self.key, key = self.jax.random.split(self.key)
+        self._state = self.reset_to(stack_scenes([scene]), key)
+        return np.asarray(self._state.swipe.obs.depth[0])
 
     def swipe(self) -> np.ndarray:
-        return self._pending[3]["ft"][0]
+        return np.asarray(self._state.swipe.obs.ft[0])
 
     def execute(self, action) -> int:
-        scene, models, states, _, ends, _ = self._pending
-        si = np.array([[action.x_mm * 1e-3, action.z_mm * 1e-3, np.deg2rad(action.theta_deg),
-                        float(action.close)]])
-        moved = int(self.csim.attempt(models, [scene], states, ends, si).sheets_moved[0])
+        values = np.array([[action.x_mm, action.z_mm, action.theta_deg, float(action.close)]])
+        _, info = self.step(self._state, self.grid.to_unit(values).astype(np.float32))
+        moved = int(info.sheets_moved[0])
         self.page += moved
         return moved
 

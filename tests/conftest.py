@@ -6,6 +6,8 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false")
+if not os.environ.get("DISPLAY"):   # MuJoCo's renderer headless, whichever module imports it first
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 # Many tests build a fresh trainer of the same tiny config, in this process or in a train.py
 # subprocess, and so compile the same programs again. A compilation cache that lives only for

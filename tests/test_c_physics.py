@@ -1,32 +1,42 @@
 """The singulation landscape comes from the physics (C MuJoCo, float64): cheap enough for CI."""
 
+import dataclasses
+
+import jax
 import numpy as np
 import pytest
 
-from flipbot_jax import cmujoco, papers, scene
-from flipbot_jax.sim import SimConfig, physics_variant
+from flipbot_jax import papers
+from flipbot_jax.env.actions import ActionGrid
+from flipbot_jax.env.landscape import every_action, swipe_scenes
+from flipbot_jax.physics import c_backend, scene
+from flipbot_jax.physics.backend import make_physics
+from flipbot_jax.physics.config import SimConfig
+from flipbot_jax.physics.mjcf import SolverConfig
+
+# one worker builds these backends' programs once (pytest-xdist --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("c_physics")
 
 
 @pytest.fixture(scope="module")
 def csim():
-    return cmujoco.CSimulator(SimConfig(), solver_iterations=100, ls_iterations=50)
+    """C MuJoCo converged far past the model's own setting: the reference."""
+    return make_physics(SimConfig(solver=SolverConfig(iterations=100, ls_iterations=50)))
 
 
 @pytest.fixture(scope="module")
 def default_csim():
     """C MuJoCo at the model's own solver setting."""
-    return cmujoco.CSimulator(SimConfig())
+    return make_physics(SimConfig())
 
 
 def sweep_z(csim, paper, tilt, x_mm, z_mm, scenario="book"):
+    """(sheets taken at each press depth, the swipe's F/T) from one swipe."""
     p = scene.nominal_scene(scenario, papers.load_paper(paper), tilt)
-    models, states, obs, ends, div = csim.swipe([p], np.random.default_rng(0))
-    assert not div.any()
     acts = np.array([[x_mm * 1e-3, z * 1e-3, 0.0, 1.0] for z in z_mm])
-    n = len(acts)
-    out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
-    assert not out.diverged.any()
-    return out.sheets_moved, obs
+    sw, out = every_action(csim, p, acts)
+    assert not bool(sw.diverged) and not np.asarray(out.diverged).any()
+    return np.asarray(out.sheets_moved), np.asarray(sw.obs.ft)
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation (README): with each contact pair given "
@@ -44,43 +54,16 @@ def test_printer_band(csim):
     assert (moved[2:] == 1).all()
 
 
-def test_sheet_links_never_cross(csim):
-    """No press pushes one sheet's link through the next: the sheet above lies on the thick
-    bed of the one below (printer, x 0; -5 mm crossed the thin capsules before the beds)."""
-    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
-    models, states, _, ends, _ = csim.swipe([p], np.random.default_rng(0))
-    crossed = [csim.crossed_sheet_contacts(models[0], states[0], ends[0],
-                                           np.array([0.0, z * 1e-3, 0.0, 1.0])) for z in (-5, -14)]
-    assert crossed == [0, 0], crossed
-
-
-def test_crossed_capsules_are_detected():
-    """The detector itself, on the thin-capsule stack (no beds): a press in the band
-    crosses nothing, the deep one does."""
-    thin = cmujoco.CSimulator(physics_variant("thin_capsules"), solver_iterations=100,
-                              ls_iterations=50)
-    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
-    models, states, _, ends, _ = thin.swipe([p], np.random.default_rng(0))
-    crossed = [thin.crossed_sheet_contacts(models[0], states[0], ends[0],
-                                           np.array([0.0, z * 1e-3, 0.0, 1.0])) for z in (-2, -14)]
-    assert crossed[0] == 0 and crossed[1] > 0, crossed
-
-
 def coarse_closing_actions():
     """(78, 4) the closing actions of the coarse grid (x 3, z 13, theta 2), in SI units."""
-    from flipbot_jax.actions import ActionGrid
-
     grid = ActionGrid(x_steps=3, theta_steps=2)
     return grid.physical(grid.all_values(closed_only=True))
 
 
 def coarse_outcomes(sim, p):
     """(n,) sheets taken (0, 1, 2 = several) by every closing action of the coarse grid."""
-    acts = coarse_closing_actions()
-    models, states, _, ends, _ = sim.swipe([p], np.random.default_rng(0))
-    n = len(acts)
-    out = sim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
-    return np.clip(out.sheets_moved, 0, 2)
+    _, out = every_action(sim, p, coarse_closing_actions())
+    return np.clip(np.asarray(out.sheets_moved), 0, 2)
 
 
 def test_near_the_edge_shallow_moves_nothing_band_takes_one_deep_takes_several(csim):
@@ -90,25 +73,18 @@ def test_near_the_edge_shallow_moves_nothing_band_takes_one_deep_takes_several(c
     assert moved.tolist() == [0, 1, 2]
 
 
-def full_grid_several(sim, paper, tilt):
-    """(n,) bool: which closing actions of the whole default grid take several sheets."""
-    from flipbot_jax.actions import ActionGrid
-
-    grid = ActionGrid()
-    out, _ = sim.every_action(scene.nominal_scene("book", papers.load_paper(paper), tilt),
-                              grid.physical(grid.all_values(closed_only=True)),
-                              np.random.default_rng(0))
-    return out.sheets_moved >= 2
-
-
 def test_several_only_below_the_surface_and_more_often_at_60_deg(csim):
     """Over the whole grid's 364 closing actions, printer paper takes several sheets only with
     the pad below the surface, and on more actions at 60 deg than at 0 (the paper's failure
-    mode; measured 23 and 31, C MuJoCo 100 / 50)."""
-    from flipbot_jax.actions import ActionGrid
-
-    z_mm = ActionGrid().all_values(closed_only=True)[:, 1]
-    several = {tilt: full_grid_several(csim, "printer", tilt) for tilt in (0.0, 60.0)}
+    mode; measured 20 and 25, C MuJoCo 100 / 50)."""
+    grid = ActionGrid()
+    values = grid.all_values(closed_only=True)
+    several = {}
+    for tilt in (0.0, 60.0):
+        _, out = every_action(csim, scene.nominal_scene("book", papers.PRINTER, tilt),
+                              grid.physical(values))
+        several[tilt] = np.asarray(out.sheets_moved) >= 2
+    z_mm = values[:, 1]
     assert several[0.0].any() and (z_mm[several[0.0] | several[60.0]] < 0).all()
     assert several[60.0].sum() > several[0.0].sum(), {t: int(v.sum()) for t, v in
                                                        several.items()}
@@ -116,15 +92,13 @@ def test_several_only_below_the_surface_and_more_often_at_60_deg(csim):
 
 @pytest.mark.xfail(strict=True, reason="known limitation (README): the coarse grid's x -6 / 0 "
                    "/ +6 mm miss most of the takes that grow with tilt: printer takes several on "
-                   "8 of its actions at 0 deg and 8 at 60 (the whole grid: 20 and 25; 6 links: 8 "
-                   "and 7, 23 and 31); over a whole book's attempts a fixed action's do grow")
+                   "8 of its actions at 0 deg and 8 at 60 (the whole grid: 20 and 25); over a "
+                   "whole book's attempts a fixed action's do grow")
 def test_multi_sheet_failures_grow_with_tilt(csim):
     """Over a coarse grid of closing actions, printer paper takes several sheets more often at
     60 deg than at 0 (the paper's failure mode)."""
-    several = {}
-    for tilt in (0.0, 60.0):
-        p = scene.nominal_scene("book", papers.PRINTER, tilt)
-        several[tilt] = int((coarse_outcomes(csim, p) >= 2).sum())
+    several = {tilt: int((coarse_outcomes(csim, scene.nominal_scene(
+        "book", papers.PRINTER, tilt)) >= 2).sum()) for tilt in (0.0, 60.0)}
     assert several[60.0] > several[0.0], several
 
 
@@ -132,74 +106,52 @@ def test_a_fixed_actions_several_sheet_takes_grow_with_tilt(default_csim):
     """The paper's failure mode for one fixed action: over a whole printer book's protocol
     (pages 0-59, the attempts' calibration and sensor noise, C at the model's 16 / 10 as
     eval.py runs it), (+4, -4, 0, close) takes several sheets on a larger share of its
-    attempts the steeper the tilt (measured: 8 / 110, 13 / 102 and 26 / 88 at 0 / 30 / 60 deg;
-    with 6 links 27 / 145, 29 / 110 and 35 / 81)."""
-    from eval import fixed_policy
-    from flipbot_jax.evaluation import run_protocols_c
-    from flipbot_jax.outcome import MODES
+    attempts the steeper the tilt."""
+    from flipbot_jax.env.outcome import MODES
+    from flipbot_jax.evaluation.policies import fixed_policy
+    from flipbot_jax.evaluation.protocols import run_protocols
 
     policy = fixed_policy("4,-4,0,1")
     tilts = (0.0, 30.0, 60.0)
     several, attempts = np.zeros(3), np.zeros(3)
 
-    def on_attempt(jobs, _pages, _values, out):
-        for j, mode in zip(jobs, out.mode):
+    def on_attempt(jobs, _pages, _values, info):
+        for j, mode in zip(jobs, info.mode):
             attempts[j] += 1
             several[j] += MODES[int(mode)] == "several"
 
-    results = run_protocols_c(default_csim, [("fixed", policy, "book", papers.PRINTER, t)
-                                             for t in tilts], seed=0, batch=2,
-                              on_attempt=on_attempt)
+    results = run_protocols([("fixed", policy, "book", papers.PRINTER, t) for t in tilts],
+                            default_csim.cfg, seed=0, batch=2, on_attempt=on_attempt)
     assert attempts.tolist() == [r.attempts for r in results]
     share = several / attempts
     assert share[0] < share[1] < share[2], dict(zip(tilts, zip(several, attempts)))
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation (README, near-Coulomb friction): since "
-                   "MuJoCo 4.2 the variant takes no second sheet on printer paper (coarse and "
-                   "whole grid: 0 at 0 and at 60 deg; on 4.0.1: 2 and 4, whole grid 6 and 12)")
-def test_coulomb_variant_takes_several_deep_and_more_at_60_deg():
-    """The opt-in near-Coulomb friction (sim.physics_variant('coulomb')) takes a second sheet,
-    only below the surface, and on more of printer paper's coarse closing actions at 60 deg than
-    at 0 (measured on MuJoCo 4.0.1: 2 and 4 of 78, C MuJoCo 100 / 50)."""
-    z_mm = coarse_closing_actions()[:, 1] * 1e3
-    variant = cmujoco.CSimulator(physics_variant("coulomb"), solver_iterations=100,
-                                 ls_iterations=50)
-    several = {}
-    for tilt in (0.0, 60.0):
-        deep = coarse_outcomes(variant, scene.nominal_scene("book", papers.PRINTER, tilt)) >= 2
-        assert deep.any() and (z_mm[deep] < 0).all(), (tilt, z_mm[deep])
-        several[tilt] = int(deep.sum())
-    assert several[60.0] > several[0.0], several
-
-
 def test_open_gripper_takes_nothing(csim):
+    moved, _ = sweep_z(csim, "printer", 0.0, 0.0, [-1])
     p = scene.nominal_scene("book", papers.PRINTER, 0.0)
-    models, states, obs, ends, _ = csim.swipe([p], np.random.default_rng(0))
-    out = csim.attempt(models, [p], states, ends, np.array([[0.0, -0.001, 0.0, 0.0]]))
-    assert out.sheets_moved[0] == 0
+    _, out = every_action(csim, p, np.array([[0.0, -0.001, 0.0, 0.0]]))
+    assert moved[0] == 1 and int(out.sheets_moved[0]) == 0
 
 
 def test_ft_responds_to_the_paper(csim):
     """The paper's parameters reach the F/T reading at all (a weak check: see the next test)."""
-    fts = {}
-    for paper in ("printer", "coated", "plastic"):
-        _, obs = sweep_z(csim, paper, 0.0, 0.0, [3])
-        fts[paper] = obs["ft"][0]
+    fts = {paper: sweep_z(csim, paper, 0.0, 0.0, [3])[1]
+           for paper in ("printer", "coated", "plastic")}
     for a, b in (("printer", "coated"), ("printer", "plastic"), ("coated", "plastic")):
         assert np.abs(fts[a] - fts[b]).max() > 5e-3, (a, b, fts)
 
 
 def ft_over_pages_and_tilts(sim):
     """{paper: (4, 6) F/T after the swipe at pages 0 / 40 and tilts 0 / 60 deg} (nominal papers,
-    sensor noise as default)."""
+    no sensor noise)."""
     readings = {}
     for paper in ("printer", "coated", "plastic"):
         scenes = [scene.nominal_scene("book", papers.load_paper(paper), tilt, page=page)
                   for tilt in (0.0, 60.0) for page in (0, 40)]
-        _, _, obs, _, div = sim.swipe(scenes, np.random.default_rng(0))
-        assert not div.any()
-        readings[paper] = np.asarray(obs["ft"])
+        sw = swipe_scenes(sim, scenes)
+        assert not np.asarray(sw.diverged).any()
+        readings[paper] = np.asarray(sw.obs.ft)
     return readings
 
 
@@ -228,12 +180,11 @@ def ranges_disjoint(readings, features=raw_channels):
 
 
 def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
-    """The issue's 'F/T differs systematically between paper types': over pages 0 / 40 and
+    """The paper's 'F/T differs systematically between paper types': over pages 0 / 40 and
     tilts 0 / 60 deg, the friction the finger feels, fx / fz, of one paper never enters
     another's range; the raw fx and my keep printer apart from coated paper too. The finger's
     friction follows the paper, and the F/T averages the last 30 readings, which hold the pad
-    sliding on the sheet at the end of its rub (README, "The swipe's F/T tells the papers
-    apart")."""
+    sliding on the sheet at the end of its rub (README, "The swipe's F/T")."""
     readings = ft_over_pages_and_tilts(csim)
     disjoint = ranges_disjoint(readings, friction_ratio)
     assert all(disjoint.values()), disjoint
@@ -241,77 +192,49 @@ def test_ft_tells_the_papers_apart_over_pages_and_tilts(csim):
     assert raw["printer", "coated"], raw
 
 
-def test_ft_of_the_paper_blind_finger_tells_no_papers_apart():
-    """The finger of the model until 2026-12-22 (sim.physics_variant('paper_blind_finger'):
-    friction 1.2 on every paper, F/T the mean of the last 10 readings, once the pad has come
-    to rest): neither fx / fz nor a raw channel separates any pair of papers."""
-    readings = ft_over_pages_and_tilts(cmujoco.CSimulator(physics_variant("paper_blind_finger")))
-    for features in (friction_ratio, raw_channels):
-        disjoint = ranges_disjoint(readings, features)
-        assert not any(disjoint.values()), disjoint
-
-
 def test_ft_changes_with_the_page_index(csim):
     """The paper's Fig. 3: the F/T moves with the page. The fewer pages lie under the open
     one, the stiffer the stack and the harder the pad presses: plastic paper (0.151 mm a
     sheet, the tallest stack) at 0 deg reads |fz| 0.258 N at page 0 and 0.295 N at page 40
     (C MuJoCo 100 / 50)."""
-    scenes = [scene.nominal_scene("book", papers.PLASTIC, 0.0, page=page) for page in (0, 40)]
-    _, _, obs, _, div = csim.swipe(scenes, np.random.default_rng(0))
-    assert not div.any()
-    fz = np.abs(obs["ft"][:, 2])
+    sw = swipe_scenes(csim, [scene.nominal_scene("book", papers.PLASTIC, 0.0, page=page)
+                             for page in (0, 40)])
+    assert not np.asarray(sw.diverged).any()
+    fz = np.abs(np.asarray(sw.obs.ft)[:, 2])
     assert fz[1] > fz[0] + 0.02, fz
 
 
-def test_ft_contact_variant_tells_the_papers_apart():
-    """The opt-in variant (sim.physics_variant('ft_contact')): the friction the finger feels,
-    fx / fz, separates all three papers over pages and tilts. Its raw channels separate
-    printer from the other two (coated and plastic overlap)."""
-    readings = ft_over_pages_and_tilts(cmujoco.CSimulator(physics_variant("ft_contact")))
-    disjoint = ranges_disjoint(readings, friction_ratio)
-    assert all(disjoint.values()), disjoint
-    raw = ranges_disjoint(readings)
-    assert raw["printer", "coated"] and raw["printer", "plastic"], raw
-
-
 def test_all_scenarios_run_and_depth_sees_the_stack(csim):
-    for scenario in ("book", "box", "single"):
-        p = scene.nominal_scene(scenario, papers.PRINTER, 30.0)
-        _, _, obs, _, div = csim.swipe([p], np.random.default_rng(1))
-        assert not div.any()
-        depth = obs["depth"][0]
+    scenes = [scene.nominal_scene(s, papers.PRINTER, 30.0) for s in ("book", "box", "single")]
+    sw = swipe_scenes(csim, scenes, jax.random.PRNGKey(1))
+    assert not np.asarray(sw.diverged).any()
+    for p, depth in zip(scenes, np.asarray(sw.obs.depth)):
         assert depth.shape == (60, 60) and np.isfinite(depth).all()
-        centre = depth[26:34, 22:30]
         expected = csim.cfg.camera.height_m - csim.mapper.surface_height(p)
-        assert abs(float(np.median(centre)) - float(expected)) < 1.5e-3
+        assert abs(float(np.median(depth[26:34, 22:30])) - float(expected)) < 1.5e-3
 
 
 def test_depth_readings_in_the_camera_unit():
     """With a depth unit, C MuJoCo's swipe reports each noisy pixel on the unit's grid."""
-    import dataclasses
-
-    from flipbot_jax import depth as depth_lib
+    from flipbot_jax.physics.camera import DepthCamera
 
     unit = 0.001
-    sim = cmujoco.CSimulator(dataclasses.replace(
-        SimConfig(), camera=depth_lib.DepthCamera(depth_unit_m=unit)))
+    sim = make_physics(dataclasses.replace(SimConfig(), camera=DepthCamera(depth_unit_m=unit)))
     p = scene.nominal_scene("book", papers.PRINTER, 0.0, depth_noise_std_m=0.0003)
-    _, _, obs, _, div = sim.swipe([p], np.random.default_rng(0))
-    assert not div.any()
-    steps = obs["depth"][0] / unit
-    np.testing.assert_allclose(steps, np.round(steps), rtol=0, atol=1e-3)   # float32 obs
-    assert len(np.unique(obs["depth"][0])) > 1
+    sw = swipe_scenes(sim, [p])
+    assert not np.asarray(sw.diverged).any()
+    depth = np.asarray(sw.obs.depth)[0]
+    np.testing.assert_allclose(depth / unit, np.round(depth / unit), rtol=0, atol=1e-3)
+    assert len(np.unique(depth)) > 1
 
 
 def test_single_sheet_scene_takes_at_most_its_one_sheet(csim):
-    acts = coarse_closing_actions()
     p = scene.nominal_scene("single", papers.PRINTER, 0.0)
-    models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
-    n = len(acts)
-    out = csim.attempt(models * n, [p] * n, np.repeat(states, n, 0), np.repeat(ends, n, 0), acts)
-    assert not div.any() and not out.diverged.any()
-    assert out.sheets_moved.max() == 1 and (out.sheets_moved == 1).sum() > 0
-    assert (out.sheets_moved == 0).sum() > 0   # too shallow still moves nothing
+    sw, out = every_action(csim, p, coarse_closing_actions())
+    moved = np.asarray(out.sheets_moved)
+    assert not bool(sw.diverged) and not np.asarray(out.diverged).any()
+    assert moved.max() == 1 and (moved == 1).sum() > 0
+    assert (moved == 0).sum() > 0   # too shallow still moves nothing
 
 
 @pytest.mark.parametrize("tilt", [30.0, 60.0])
@@ -321,12 +244,11 @@ def test_lone_sheet_on_a_tilted_table_is_taken_only_by_the_finger(csim, tilt):
     the band, 2 mm inside the free edge, still takes it (centred on the edge, half the finger
     rests on the table beyond and the take depends on theta)."""
     p = scene.nominal_scene("single", papers.PRINTER, tilt)
-    models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
     acts = np.array([[0.0, 6e-3, 0.0, 1.0], [-2e-3, -3e-3, 0.0, 1.0]])
-    out = csim.attempt(models * 2, [p] * 2, np.repeat(states, 2, 0), np.repeat(ends, 2, 0), acts)
-    assert not div.any() and not out.diverged.any()
-    assert abs(float(csim.drag(models[0], states[0])[0])) < 3e-3   # settled where it was laid
-    assert out.sheets_moved.tolist() == [0, 1], out.final_drag_m[:, 0]
+    sw, out = every_action(csim, p, acts)
+    assert not bool(sw.diverged) and not np.asarray(out.diverged).any()
+    assert abs(float(csim.host_drag(p, np.asarray(sw.data))[0])) < 3e-3   # where it was laid
+    assert np.asarray(out.sheets_moved).tolist() == [0, 1], np.asarray(out.final_drag_m)[:, 0]
 
 
 @pytest.mark.parametrize("scenario, x_mm", [("single", 0.0), ("box", 6.0)])
@@ -335,33 +257,78 @@ def test_a_deep_press_does_not_bend_loose_sheets_over_the_stack_edge(csim, scena
     below the surface at the edge presses them onto it. (When the block ended at the sheets'
     edge, this press bent a lone coated sheet's outer link 14 mm down over that edge, and a
     box's second sheet 16 mm.)"""
+    import mujoco
+
+    from flipbot_jax.physics import motion
+
     p = scene.nominal_scene(scenario, papers.COATED, 0.0)
-    models, states, _, ends, div = csim.swipe([p], np.random.default_rng(0))
-    m = models[0]
+    action = np.array([x_mm * 1e-3, -6e-3, 0.0, 1.0])
+    sw, _ = every_action(csim, p, action[None])
+    assert not bool(sw.diverged)
+    ctrls = motion.act_controls(np.asarray(sw.end_pose), action, csim.cfg.motion)
+    m, d = csim.host_data(p, np.asarray(sw.data))
     present = np.nonzero(csim.mapper.present_sheets(p))[0]
     links = [m.geom(f"sheet{k}_geom{csim.cfg.geometry.n_links - 1}").id for k in present]
     block = m.geom("block").id
     lowest = np.inf
-    for d in csim.attempt_steps(m, states[0], ends[0], np.array([x_mm * 1e-3, -6e-3, 0.0, 1.0])):
+    for state in csim.trajectory(p, np.asarray(sw.data), ctrls):
+        mujoco.mj_setState(m, d, state, c_backend.STATE_SPEC)
+        mujoco.mj_kinematics(m, d)
         table_top = d.geom_xpos[block, 2] + m.geom_size[block, 2]
         for link in links:
             half_axis = d.geom_xmat[link].reshape(3, 3)[:, 2] * m.geom_size[link, 1]
             bottom = d.geom_xpos[link, 2] - abs(half_axis[2]) - m.geom_size[link, 0]
             lowest = min(lowest, bottom - table_top)
-    assert not div.any()
     assert lowest > -1e-3, lowest   # the contacts' give (0.6 mm for three sheets), no edge
 
 
-def test_unstable_c_simulation_counts_as_diverged():
-    """C MuJoCo resets an unstable simulation's data (time jumps back): that is a divergence."""
-    t = np.array([[[0.1], [0.2], [0.3]], [[0.1], [0.0], [0.001]]])
-    assert cmujoco.CSimulator._was_reset(t).tolist() == [False, True]
+def test_unstable_c_simulation_counts_as_diverged(csim):
+    """C MuJoCo resets an unstable simulation's data (its time jumps back): such a rollout, and
+    one from a non-finite state (not stepped), ends non-finite, so the stages count it as
+    diverged."""
+    starts = np.array([0.0, 0.2])
+    times = np.array([[0.1, 0.2, 0.3], [0.3, 0.0, 0.001]])
+    assert c_backend.was_reset(starts, times).tolist() == [False, True]
+    assert c_backend.was_reset(np.array([0.5]), np.array([[0.1, 0.2]])).tolist() == [True]
+    p = scene.nominal_scene("book", papers.PRINTER, 0.0)
+    sw, out = every_action(csim, p, np.array([[0.0, -0.001, 0.0, 1.0]]))
+    broken = np.asarray(sw.data).copy()
+    broken[csim._qvel.start] = np.nan
+    run = jax.jit(lambda d: csim.rollout(p, d, np.zeros((5, 3)), drag_steps=(4,)))
+    assert bool(csim.diverged(run(broken).data)) and not bool(csim.diverged(run(sw.data).data))
 
 
-@pytest.mark.parametrize("paper", ["printer", "coated"])   # coated: 77 of 78 on MuJoCo 4.0.1
+@pytest.mark.parametrize("paper", ["printer", "coated"])
 def test_the_default_solver_setting_is_converged(csim, default_csim, paper):
     """At the model's own Newton / line-search iterations, C MuJoCo gives the outcomes of
     100 / 50 on every coarse closing action."""
     p = scene.nominal_scene("book", papers.load_paper(paper), 0.0)
     assert default_csim.mj_model.opt.iterations < csim.mj_model.opt.iterations
     np.testing.assert_array_equal(coarse_outcomes(default_csim, p), coarse_outcomes(csim, p))
+
+
+def test_c_backend_gives_mujocos_own_rollout_in_float64(csim):
+    """The adapter is C MuJoCo itself: a rollout through the interface (vmapped, under jit)
+    ends in the state `mujoco.rollout` reaches from the same start with the same controls, bit
+    for bit, and the touch the swipe plans from C's depth stays float64."""
+    import mujoco
+    from mujoco import rollout
+
+    from flipbot_jax.env.scenes import canonical
+    from flipbot_jax.env.swipe import look
+    from flipbot_jax.physics import motion
+
+    p = canonical(scene.nominal_scene("book", papers.PRINTER, 30.0))
+    settle = motion.settle_controls(csim.cfg.motion, np, np.float64)
+    both = jax.tree.map(lambda x: np.stack([x, x]), p)
+    d0 = jax.jit(jax.vmap(lambda p: csim.initial_data(p, p)))(both)
+    # (a NumPy float64 constant would enter the program as float32: float64 is named)
+    settled = jax.jit(jax.vmap(lambda p, d: csim.rollout(
+        p, d, jax.numpy.asarray(settle, jax.numpy.float64)).data))(both, d0)
+    assert settled.dtype == np.float64 and settled.shape == (2, csim.nstate)
+    seen = jax.jit(lambda d: look(csim, p, p, d, jax.random.PRNGKey(0)))(settled[0])
+    assert seen.touch.dtype == np.float64 and seen.depth.dtype == np.float64
+    m, _ = csim.host_data(p, np.asarray(d0[0]))
+    states, _ = rollout.rollout([m], [mujoco.MjData(m)], np.asarray(d0[:1]), settle[None])
+    np.testing.assert_array_equal(states[0, -1], np.asarray(settled[0]))
+    np.testing.assert_array_equal(np.asarray(settled[0]), np.asarray(settled[1]))

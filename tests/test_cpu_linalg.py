@@ -8,13 +8,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from flipbot_jax import cpu_linalg
+from flipbot_jax.physics import cpu_linalg
 
 # Four independent batched factorisations in one program: on a 2-core CPU, jaxlib 0.10's
 # batched potrf stalls here (both pool threads wait for pieces queued behind them).
 CONCURRENT_CHOLESKY = textwrap.dedent("""
     import jax, jax.numpy as jnp
-    from flipbot_jax import cpu_linalg
+    from flipbot_jax.physics import cpu_linalg
     assert cpu_linalg.install()
     a = jax.random.normal(jax.random.PRNGKey(0), (4, 256, 29, 29))
     spd = a @ jnp.swapaxes(a, -1, -2) + 29 * jnp.eye(29)

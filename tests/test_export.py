@@ -14,10 +14,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from flipbot_jax import export as export_lib
-from flipbot_jax.actions import ActionGrid
-from flipbot_jax.sac import SAC, SACConfig
-from flipbot_jax.training import PRESETS
+from flipbot_jax.agents.sac.learner import SAC, SACConfig
+from flipbot_jax.env.actions import ActionGrid
+from flipbot_jax.export import export as export_lib
+from flipbot_jax.training.config import PRESETS, with_overrides
 
 
 # the exported policy is built once, in one worker (pytest-xdist --dist loadgroup)
@@ -55,18 +55,17 @@ def test_parity_on_random_and_simulated_observations(exported):
     grid = ActionGrid()
     depth, ft = random_obs(jax.random.PRNGKey(7), 1000)
     # simulated observations: swipes on C MuJoCo scenes of every scenario and paper
-    from flipbot_jax.cmujoco import CSimulator
+    from flipbot_jax.env.landscape import swipe_scenes
     from flipbot_jax.papers import BUILTIN_PAPERS
-    from flipbot_jax.scene import nominal_scene
-    from flipbot_jax.sim import SimConfig
+    from flipbot_jax.physics.backend import make_physics
+    from flipbot_jax.physics.config import SimConfig
+    from flipbot_jax.physics.scene import nominal_scene
 
-    csim = CSimulator(SimConfig())
     scenes = [nominal_scene(s, BUILTIN_PAPERS[p], t, ft_noise_std=0.002, depth_noise_std_m=3e-4)
               for s in ("book", "box", "single") for p in BUILTIN_PAPERS for t in (0.0, 30.0, 60.0)]
-    scenes = (scenes * 4)[:100]
-    _, _, obs, _, _ = csim.swipe(scenes, np.random.default_rng(0))
-    depth = np.concatenate([depth, obs["depth"]])
-    ft = np.concatenate([ft, obs["ft"]])
+    obs = swipe_scenes(make_physics(SimConfig()), (scenes * 4)[:100]).obs
+    depth = np.concatenate([depth, np.asarray(obs.depth)])
+    ft = np.concatenate([ft, np.asarray(obs.ft)])
     jax_pre = np.asarray(sac.act(state, jnp.asarray(depth, jnp.float32), jnp.asarray(ft, jnp.float32),
                                  None, deterministic=True))
     jax_grid = grid.snap(jax_pre)
@@ -161,12 +160,12 @@ def test_module_runs_with_numpy_only(exported, tmp_path):
 
 
 def test_eval_and_robot_loop_run_the_exported_module(exported, capsys, tmp_path):
-    """eval.py --policy ... --physics c and the example controller loop, on C MuJoCo."""
+    """eval.py --policy ... --backend c and the example controller loop, on C MuJoCo."""
     import eval as eval_cli
     from examples import robot_loop
 
     _, _, out, _ = exported
-    assert eval_cli.main(["--policy", str(out), "--physics", "c", "--scenario", "single",
+    assert eval_cli.main(["--policy", str(out), "--backend", "c", "--scenario", "single",
                           "--paper", "coated", "--tilt", "30", "--single-attempts", "3",
                           "--batch", "1", "--no-flexflip", "--out", str(tmp_path), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
@@ -178,33 +177,33 @@ def test_eval_and_robot_loop_run_the_exported_module(exported, capsys, tmp_path)
 
 
 def test_manifest_says_how_the_ft_was_read(exported, tmp_path):
-    """The robot must read F/T the way training did: the manifest follows the physics variant."""
-    import dataclasses
-    import json
-
+    """The robot must read F/T the way training did: the manifest follows the simulator's
+    motion config, and records the whole training config."""
     sac, state, out, _ = exported
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["observation"]["ft"]["reading"].startswith("mean of the last 30 readings")
-    cfg = dataclasses.replace(PRESETS["tiny"], physics_variant="ft_contact")
-    export_lib.export_policy(sac, state, cfg, tmp_path / "variant")
-    manifest = json.loads((tmp_path / "variant" / "manifest.json").read_text())
-    assert manifest["observation"]["ft"]["reading"] == "mean of 30 readings (30 ms) centred on the rub"
-    assert manifest["trained_with"]["config"]["physics_variant"] == "ft_contact"
+    cfg = with_overrides(PRESETS["tiny"], {"sim.motion.ft_average_steps": 20})
+    export_lib.export_policy(sac, state, cfg, tmp_path / "other")
+    manifest = json.loads((tmp_path / "other" / "manifest.json").read_text())
+    assert manifest["observation"]["ft"]["reading"].startswith("mean of the last 20 readings "
+                                                               "(20 ms)")
+    assert manifest["trained_with"]["config"]["sim"]["motion"]["ft_average_steps"] == 20
 
 
 SAVE_ON_SECOND_DEVICE = """
 import sys
 from pathlib import Path
 import jax
-from flipbot_jax import checkpoint as ckpt_lib
-from flipbot_jax import export as export_lib
-from flipbot_jax.training import PRESETS, Trainer
+from flipbot_jax.export import export as export_lib
+from flipbot_jax.training import checkpoint as ckpt_lib
+from flipbot_jax.training.config import PRESETS
+from flipbot_jax.training.loop import Trainer
 
 cfg = PRESETS["tiny"]
-trainer = Trainer(cfg)
-learner, env_state = trainer.init(jax.random.PRNGKey(0))
-learner = jax.device_put(learner, jax.devices()[1])   # as a run on another machine's device
-ckpt_lib.save(ckpt_lib.manager(Path(sys.argv[1]), 2), 1, learner, env_state, cfg, {})
+trainer = Trainer(cfg, devices=jax.devices()[1:])
+state = trainer.init([0], [cfg])   # as a run on another machine's device
+ckpt_lib.save(ckpt_lib.manager(Path(sys.argv[1]), 2), 1, state, cfg, {})
+learner = jax.tree.map(lambda x: x[0], state.learner)
 export_lib.export_policy(trainer.sac, learner, cfg, Path(sys.argv[2]))   # from memory
 """
 

@@ -1,11 +1,17 @@
-"""Paper types, scene parameters, action grid: values and clear errors on bad input."""
+"""Paper types, scene parameters, action grid, the model's structure and the configs: values
+and clear errors on bad input."""
 
 import json
 
 import numpy as np
 import pytest
 
-from flipbot_jax import actions, depth, mjcf, papers, scene, schedule
+from flipbot_jax import config_io, papers
+from flipbot_jax.env import actions
+from flipbot_jax.physics import camera as depth
+from flipbot_jax.physics import mjcf, scene
+from flipbot_jax.physics import motion as schedule
+from flipbot_jax.physics.config import SimConfig
 
 
 def test_builtin_papers_match_table_ii():
@@ -72,14 +78,13 @@ def test_paper_weight_randomisation():
     and leaves the other draws alone; the default scales nothing; bad ranges are named."""
     import jax
 
-    from flipbot_jax import env as env_lib
+    from flipbot_jax.env import scenes as env_lib
 
     keys = jax.random.split(jax.random.PRNGKey(3), 256)
 
     def draws(**kw):
         dist = env_lib.SceneDistribution(property_noise=0.0, **kw)
-        env = env_lib.PaperStackEnv(env_lib.EnvConfig(scenes=dist))
-        return jax.jit(jax.vmap(env.sample_scene))(keys)
+        return jax.jit(jax.vmap(lambda k: env_lib.sample_scene(dist, k, 0.0)))(keys)
 
     plain, heavy = draws(), draws(weight_range=[0.6, 1.6])
     assert np.allclose(plain.thickness_mm, papers.PRINTER.thickness_mm)
@@ -123,11 +128,22 @@ def test_action_shape_checked():
     actions.check_action(np.zeros((2, 4)), (2,))
 
 
-def test_bad_geometry_and_motion_named():
+def test_bad_geometry_solver_motion_and_physics_named():
     with pytest.raises(ValueError, match="n_links"):
         mjcf.StackGeometry(n_links=0)
     with pytest.raises(ValueError, match="flex_steps"):
         schedule.MotionConfig(flex_steps=0)
+    with pytest.raises(ValueError, match="hover_height_m"):
+        schedule.MotionConfig(hover_height_m=float("nan"))
+    for field, bad in (("iterations", 0), ("ls_iterations", 2.5), ("timestep_s", 0.0)):
+        with pytest.raises(ValueError, match=field):
+            mjcf.SolverConfig(**{field: bad})
+    for field, bad in (("pad_friction", 0.0), ("stack_compliance_n", -1.0),
+                       ("park_y_m", float("inf")), ("thickness_scale", "8")):
+        with pytest.raises(ValueError, match=field):
+            scene.PhysicsConfig(**{field: bad})
+    with pytest.raises(ValueError, match="robot_overhead_s"):
+        SimConfig(robot_overhead_s=-1.0)
 
 
 @pytest.mark.parametrize("unit", [-0.001, float("nan"), 0.02, "0.25mm", True])
@@ -147,49 +163,67 @@ def test_depth_read_out_rounds_to_the_unit_in_numpy_and_jax():
     assert depth.read_out(true, depth.DepthCamera()) is true   # no unit: as it is
 
 
-@pytest.mark.parametrize("kw, field", [({"impl": "cuda"}, "impl"),
-                                       ({"warp_max_batch": 0}, "warp_max_batch"),
-                                       ({"warp_contacts_per_env": 2.5}, "warp_contacts_per_env"),
-                                       ({"warp_constraints_per_env": True},
-                                        "warp_constraints_per_env"),
-                                       ({"warp_determinism": "atomics"}, "warp_determinism"),
-                                       ({"warp_graph_mode": "jax"}, "warp_graph_mode"),
-                                       ({"warp_graph_cache": 8}, "warp_graph_cache"),
-                                       ({"swipe_program": "split"}, "swipe_program")])
-def test_bad_simulator_implementation_named(kw, field):
-    from flipbot_jax.sim import SimConfig
-
+@pytest.mark.parametrize("overrides, field", [
+    ({"backend": "cuda"}, "backend"), ({"warp.max_batch": 0}, "max_batch"),
+    ({"warp.contacts_per_env": 2.5}, "warp.contacts_per_env"),
+    ({"warp.constraints_per_env": True}, "warp.constraints_per_env"),
+    ({"warp.determinism": "atomics"}, "determinism"), ({"warp.graph_mode": "jax"}, "graph_mode"),
+    ({"swipe_program": "split"}, "swipe_program"), ({"geometry.n_linkz": 7}, "n_linkz"),
+    ({"solver.iterations": "many"}, "solver.iterations"),
+])
+def test_bad_simulator_config_named(overrides, field):
     with pytest.raises(ValueError, match=field):
-        SimConfig(**kw)
+        config_io.with_overrides(SimConfig(), overrides)
+
+
+def test_config_as_data_round_trips_and_lists_its_keys():
+    cfg = config_io.with_overrides(SimConfig(), {"geometry.n_links": 8, "backend": "jax",
+                                                 "camera.depth_unit_m": 0.00025})
+    assert config_io.from_dict(SimConfig, config_io.to_dict(cfg)) == cfg
+    assert (cfg.geometry.n_links, cfg.backend, cfg.camera.depth_unit_m) == (8, "jax", 0.00025)
+    keys = config_io.field_paths(SimConfig())
+    assert {"backend", "geometry.n_links", "solver.iterations", "warp.determinism",
+            "motion.settle_steps", "camera.resolution", "physics.pad_friction"} <= set(keys)
+    assert config_io.parse_set(["a.b=3", "c=[1, 2]", "d=printer"]) == {
+        "a.b": 3, "c": [1, 2], "d": "printer"}
+    with pytest.raises(ValueError, match="KEY=VALUE"):
+        config_io.parse_set(["n_links"])
 
 
 def test_warp_without_warp_lang_says_what_to_install(monkeypatch):
     import sys
 
-    from flipbot_jax.sim import SimConfig, Simulator
+    from flipbot_jax.physics.backend import make_physics
 
     monkeypatch.setitem(sys.modules, "warp", None)   # as where warp-lang is not installed
     with pytest.raises(ImportError, match="warp-lang"):
-        Simulator(SimConfig(impl="warp"))
+        make_physics(SimConfig(backend="warp"))
 
 
 def test_warp_batch_bound_checked_before_anything_runs():
-    """A batch above warp_max_batch would overflow MuJoCo Warp's contact arrays: refused."""
+    """A batch above warp.max_batch would overflow MuJoCo Warp's contact arrays: refused."""
+    import dataclasses
+
     import jax
 
-    from flipbot_jax import env as env_lib
-    from flipbot_jax.sim import SimConfig
+    from flipbot_jax.env import env as env_lib
+    from flipbot_jax.physics.config import WarpConfig
 
-    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(impl="jax", warp_max_batch=1)))
-    env._check_batch(4)   # the JAX pipeline has no such bound
-    cfg = env_lib.EnvConfig(sim=SimConfig(impl="warp", warp_max_batch=2))
+    env = env_lib.PaperStackEnv(env_lib.EnvConfig(sim=SimConfig(backend="jax",
+                                                                warp=WarpConfig(max_batch=1))))
+    env.check_batch(4)   # the JAX pipeline has no such bound
+    cfg = env_lib.EnvConfig(sim=SimConfig(backend="warp", warp=WarpConfig(max_batch=2)))
     warp_env = env_lib.PaperStackEnv.__new__(env_lib.PaperStackEnv)
     warp_env.cfg = cfg    # the bound is checked from the config alone (no Warp needed)
-    with pytest.raises(ValueError, match="warp_max_batch"):
-        warp_env._check_batch(3)
-    warp_env._check_batch(2)
-    with pytest.raises(ValueError, match="warp_max_batch"):
+    with pytest.raises(ValueError, match="warp.max_batch"):
+        warp_env.check_batch(3)
+    warp_env.check_batch(2)
+    with pytest.raises(ValueError, match="warp.max_batch"):
         env_lib.PaperStackEnv.batch_reset(warp_env, jax.random.PRNGKey(0), 3)
+    from flipbot_jax.training.config import PRESETS
+
+    with pytest.raises(ValueError, match="num_envs"):
+        dataclasses.replace(PRESETS["tiny"], sim=cfg.sim, num_envs=3)
 
 
 def test_scene_mapping_follows_the_physics():
@@ -209,15 +243,6 @@ def test_scene_mapping_follows_the_physics():
     assert f["jnt_stiffness"][m.dof_jntid[dof]] == pytest.approx(ei / ll)
     assert f["pair_friction"][mapper.ids["top_pairs"][0], 0] == pytest.approx(0.259)
     assert f["pair_friction"][mapper.ids["sheet_pairs"][0], 0] == pytest.approx(0.334)
-    # the top interface can instead get a multiple of the static friction (the coulomb variant)
-    for ratio, top in ((1.0, 0.334), (1.1, 1.1 * 0.334)):
-        ph = scene.PhysicsConfig(top_interface_friction_ratio=ratio)
-        fr = scene.SceneMapper(m, g, ph).model_fields(p)["pair_friction"]
-        assert fr[mapper.ids["top_pairs"], 0] == pytest.approx(top)
-        assert fr[mapper.ids["sheet_pairs"], 0] == pytest.approx(0.334)
-    for bad in (0.0, -1.0, True, "1", 11.0):
-        with pytest.raises(ValueError, match="top_interface_friction_ratio"):
-            scene.PhysicsConfig(top_interface_friction_ratio=bad)
     # under loose sheets (box, single) the support reaches past their free edge
     block = mapper.ids["block"]
     for name, reach in (("book", 0.0), ("box", 0.04), ("single", 0.04)):
@@ -225,7 +250,7 @@ def test_scene_mapping_follows_the_physics():
         far_end = fs["geom_pos"][block, 0] + fs["geom_size"][block, 0]
         assert far_end == pytest.approx(g.length_m + reach), name
         assert fs["geom_pos"][block, 0] - fs["geom_size"][block, 0] == pytest.approx(0.0), name
-    for bad in (-0.01, True, "0.04", float("nan")):
+    for bad in (-0.01, True, "0.04", float("nan"), 2.0):
         with pytest.raises(ValueError, match="support_overhang_m"):
             scene.PhysicsConfig(support_overhang_m=bad)
     # every pair gets its own class's friction, whatever order MuJoCo compiled the pairs in
@@ -245,108 +270,39 @@ def test_scene_mapping_follows_the_physics():
 
 
 def test_committed_mjcf_is_current():
-    """mjx_models/flipbot_stack.xml is what the generator writes (python -m flipbot_jax.mjcf)."""
+    """mjx_models/flipbot_stack.xml is what the generator writes
+    (python -m flipbot_jax.physics.mjcf)."""
     assert (mjcf.MODELS_DIR / "flipbot_stack.xml").read_text() == mjcf.build_xml()
 
 
-def test_physics_variants():
-    """'default' is the model; 'ft_contact' changes only what its docstring lists; bad names
-    and bad friction fields are named."""
-    import dataclasses
-
+def test_wrist_gains_and_solver_reach_the_model():
+    """The wrist servo's gains reach both wrist actuators, the solver's settings the model's
+    options; bad gains are named."""
     import mujoco
 
-    from flipbot_jax.sim import SimConfig, physics_variant
-
-    assert physics_variant("default") == SimConfig()
-    with pytest.raises(ValueError, match="unknown physics variant 'nope'"):
-        physics_variant("nope")
-    # paper_blind_finger: the default until 2026-12-22, the finger's friction 1.2 on every
-    # paper and the F/T the mean of the last 10 readings; the historical variants keep it
-    blind = physics_variant("paper_blind_finger")
-    assert blind.geometry == SimConfig().geometry
-    assert blind.physics == dataclasses.replace(SimConfig().physics,
-                                                pad_friction_follows_paper=False)
-    assert blind.motion == dataclasses.replace(SimConfig().motion, ft_average_steps=10)
-    assert SimConfig().physics.pad_friction_follows_paper
-    assert SimConfig().motion.ft_average_steps == 30
-    # capsule_contacts: the default with the sheets touching the beds through their capsules,
-    # on the 6 links per sheet it was measured on; the variants measured on it keep both
-    capsules = physics_variant("capsule_contacts")
-    assert capsules.geometry == mjcf.StackGeometry(interface_contacts="capsule", n_links=6)
-    assert SimConfig().geometry.n_links == 7
-    assert (capsules.physics, capsules.motion) == (blind.physics, blind.motion)
-    v = physics_variant("ft_contact")
-    assert dataclasses.replace(v.geometry, cone="pyramidal",
-                               interface_solreffriction="") == capsules.geometry
-    m = mujoco.MjModel.from_xml_string(mjcf.build_xml(v.geometry))
-    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-    for i in range(m.npair):
-        cls = m.pair(i).name.split(":")[0]
-        ref = m.pair_solreffriction[i]
-        if cls.startswith("pad_"):
-            assert ref[0] == 0.0, cls    # the finger keeps the normal solref
-        else:
-            assert ref.tolist() == [0.02, 1.0], cls
-    # the finger's friction follows the paper's static friction, printer paper's is the base
-    g = v.geometry
-    mapper = scene.SceneMapper(m, g, v.physics)
-    pad = mapper.ids["pad_pairs"][0]
-    for paper in (papers.PRINTER, papers.COATED):
-        f = mapper.model_fields(scene.nominal_scene("book", paper, 0.0))
-        assert f["pair_friction"][pad, 0] == pytest.approx(
-            1.2 * paper.static_friction / papers.PRINTER.static_friction)
-    # the swipe dwells, and reads the F/T centred on the rub
-    mo = v.motion
-    assert mo.swipe_steps == schedule.MotionConfig().swipe_steps + 150
-    rub_start = mo.descend_steps + mo.inflate_steps + mo.dwell_steps
-    assert mo.ft_window() == (rub_start + 15, rub_start + 45)
-    with pytest.raises(ValueError, match="'cone'"):
-        mjcf.StackGeometry(cone="round")
-    with pytest.raises(ValueError, match="interface_solreffriction"):
-        mjcf.StackGeometry(interface_solreffriction="0.02")
-    with pytest.raises(ValueError, match="impratio"):
-        mjcf.StackGeometry(impratio=0.0)
-    # the wrist servo's gains reach both wrist actuators; bad gains are named
-    mk = mujoco.MjModel.from_xml_string(mjcf.build_xml(mjcf.StackGeometry(wrist_kv=25.0)))
+    mk = mujoco.MjModel.from_xml_string(mjcf.build_xml(
+        mjcf.StackGeometry(wrist_kv=25.0), mjcf.SolverConfig(iterations=30, ls_iterations=12)))
     for name in ("move_x", "move_z"):
         a = mk.actuator(name)
         assert (a.gainprm[0], a.biasprm[1], a.biasprm[2]) == (2000.0, -2000.0, -25.0), name
+    assert (mk.opt.iterations, mk.opt.ls_iterations, mk.opt.timestep) == (30, 12, 0.001)
     for field, bad in (("wrist_kp", 0.0), ("wrist_kv", -1.0), ("wrist_kv", float("nan"))):
         with pytest.raises(ValueError, match=field):
             mjcf.StackGeometry(**{field: bad})
-    # coulomb: capsule_contacts with a 10x stiffer friction regulariser and the static top
-    # interface
-    c = physics_variant("coulomb")
-    assert dataclasses.replace(c.geometry, impratio=1.0) == capsules.geometry
-    assert mujoco.MjModel.from_xml_string(mjcf.build_xml(c.geometry)).opt.impratio == 10.0
-    assert dataclasses.replace(c.physics, top_interface_friction_ratio=None) == blind.physics
-    assert c.physics.top_interface_friction_ratio == 1.0 and c.motion == blind.motion
-    # cg: the default model, MuJoCo's conjugate-gradient solver
-    cg = physics_variant("cg")
-    assert dataclasses.replace(cg.geometry, solver="Newton") == SimConfig().geometry
-    assert SimConfig().with_solver(solver="CG") == cg
-    assert mujoco.MjModel.from_xml_string(mjcf.build_xml(cg.geometry)).opt.solver == \
-        mujoco.mjtSolver.mjSOL_CG
-    with pytest.raises(ValueError, match="'solver'"):
-        mjcf.StackGeometry(solver="PGS")
 
 
 def test_sheets_lie_on_beds_flush_with_the_surface():
     """The sheet above touches the bed of the one below, never its thin capsule; each bed's top
-    is its sheet's upper surface for every paper; thin_capsules gives the stack without beds;
-    bad bed and pad-contact fields are named."""
+    is its sheet's upper surface for every paper; bad bed fields are named."""
     import mujoco
 
-    from flipbot_jax.sim import SimConfig, physics_variant
-
-    g = physics_variant("capsule_contacts").geometry
+    g = mjcf.StackGeometry()
     m = mujoco.MjModel.from_xml_string(mjcf.build_xml(g))
     mapper = scene.SceneMapper(m, g)
     name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i)
     for i in np.concatenate([mapper.ids["top_pairs"], mapper.ids["sheet_pairs"]]):
         names = sorted([name(m.pair_geom1[i]), name(m.pair_geom2[i])])
-        assert "_bed" in names[1] and "_geom" in names[0], names
+        assert "_point" in names[0] and "_bed" in names[1], names
     for paper in (papers.PRINTER, papers.COATED, papers.PLASTIC):
         p = scene.nominal_scene("book", paper, 0.0)
         f = mapper.model_fields(p)
@@ -357,34 +313,20 @@ def test_sheets_lie_on_beds_flush_with_the_surface():
             top_of_bed = f["geom_pos"][bed, 2] + f["geom_size"][bed, 0]
             assert top_of_bed == pytest.approx(f["geom_pos"][thin, 2] + f["geom_size"][thin, 0])
             assert top_of_bed == pytest.approx(r)
-    thin = physics_variant("thin_capsules")
-    assert thin.geometry.bed_radius_m == 0.0
-    assert thin.physics == physics_variant("paper_blind_finger").physics
-    mt = mujoco.MjModel.from_xml_string(mjcf.build_xml(thin.geometry))
-    assert mt.ngeom == m.ngeom - (g.n_sheets - 1) * g.n_links
-    assert scene.SceneMapper(mt, thin.geometry).ids["bed_geoms"].size == 0
-    for bad in (-0.001, 0.02, float("nan")):
+    for bad in (-0.001, 0.0, 0.02, float("nan")):
         with pytest.raises(ValueError, match="bed_radius_m"):
             mjcf.StackGeometry(bed_radius_m=bad)
-    with pytest.raises(ValueError, match="pad_solimp"):
-        mjcf.StackGeometry(pad_solimp="0.5 0.9")
-    soft = mjcf.StackGeometry(pad_solimp="0.5 0.9 0.002 0.5 2")
-    ms = mujoco.MjModel.from_xml_string(mjcf.build_xml(soft))
-    for i in range(ms.npair):
-        expected = 0.5 if ms.pair(i).name.startswith("pad_") else 0.95
-        assert ms.pair_solimp[i, 0] == pytest.approx(expected), ms.pair(i).name
 
 
 def test_contact_points_meet_the_beds_alike_in_c_and_mjx():
-    """interface_contacts "points": each upper sheet meets the beds below through a sphere at
-    each joint (root and free edge included), carrying the sheet's radius for every paper; on
-    the stack as built each sphere touches the beds that join under it, once per bed, in C
-    MuJoCo and MJX alike; bad values are named."""
+    """Each upper sheet meets the beds below through a sphere at each joint (root and free edge
+    included), carrying the sheet's radius for every paper; on the stack as built each sphere
+    touches the beds that join under it, once per bed, in C MuJoCo and MJX alike."""
     import jax
     import mujoco
     from mujoco import mjx
 
-    g = mjcf.StackGeometry(interface_contacts="points")
+    g = mjcf.StackGeometry()
     m = mujoco.MjModel.from_xml_string(mjcf.build_xml(g))
     mapper = scene.SceneMapper(m, g)
     name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i)
@@ -428,35 +370,45 @@ def test_contact_points_meet_the_beds_alike_in_c_and_mjx():
     mjx_contacts = touching((int(a), int(b)) for (a, b), o in zip(np.asarray(contact.geom), on)
                             if o)
     assert mjx_contacts == c_contacts
-    with pytest.raises(ValueError, match="interface_contacts"):
-        mjcf.StackGeometry(interface_contacts="spheres")
-    with pytest.raises(ValueError, match="interface_contacts"):
-        mjcf.StackGeometry(interface_contacts="points", bed_radius_m=0.0)
 
 
-def test_swipe_schedule_dwell_and_ft_window():
+def test_swipe_schedule_and_ft_windows():
     default = schedule.MotionConfig()
     assert default.ft_window() == (default.swipe_steps - 30, default.swipe_steps)
     assert default.tare_window() == (default.settle_steps - 30, default.settle_steps)
-    untared = schedule.MotionConfig(ft_tare=False, settle_steps=5)   # a hover shorter than 30
-    assert untared.tare_window() == (0, 5)
-    dwell = schedule.MotionConfig(dwell_steps=7)
-    ctrls, end = schedule.swipe_controls(0.01, 0.008, np.zeros(2), dwell)
-    assert ctrls.shape == (dwell.swipe_steps, 3)
-    held = ctrls[default.descend_steps + default.inflate_steps - 1:][:8]
-    assert np.all(held == held[0])     # the last press target, then 7 steps held there
-    np.testing.assert_allclose(end, schedule.swipe_controls(0.01, 0.008, np.zeros(2),
-                                                            default)[1])
-    with pytest.raises(ValueError, match="dwell_steps"):
-        schedule.MotionConfig(dwell_steps=-1)
-    with pytest.raises(ValueError, match="'rub_steps'"):
-        schedule.MotionConfig(ft_during_rub=True, ft_average_steps=61)
+    ctrls, end = schedule.swipe_controls(0.01, 0.008, np.zeros(2), default)
+    assert ctrls.shape == (default.swipe_steps, 3) and ctrls.dtype == np.float64
+    np.testing.assert_array_equal(ctrls[-1], end)   # the hold at the rub's end
+    with pytest.raises(ValueError, match="'sense_steps'"):
+        schedule.MotionConfig(ft_average_steps=41)
     with pytest.raises(ValueError, match="settle_steps"):
         schedule.MotionConfig(settle_steps=5)
 
 
+def test_controls_keep_the_dtype_of_the_pose_they_start_from():
+    """C MuJoCo's touch is planned in float64, MJX's in float32: no constant of the schedule
+    rounds it to another precision."""
+    import jax.numpy as jnp
+
+    cfg = schedule.MotionConfig()
+    for dtype in (jnp.float32, jnp.float64):
+        touch, end = schedule.swipe_controls(jnp.asarray(0.0105, dtype), 0.008,
+                                             jnp.zeros(2, jnp.float32), cfg, jnp)
+        act = schedule.act_controls(end, jnp.asarray([0.001, -0.002, 0.01, 1.0], jnp.float32),
+                                    cfg, jnp)
+        assert touch.dtype == end.dtype == act.dtype == dtype
+    import jax
+
+    want, end = schedule.swipe_controls(0.0105, 0.008, np.zeros(2), cfg)
+    surface = jnp.asarray(np.array(0.0105), jnp.float64)
+    plan = lambda s: schedule.swipe_controls(s, 0.008, np.zeros(2), cfg, jnp)[0]
+    np.testing.assert_array_equal(np.asarray(plan(surface)), want)
+    # compiled, XLA may fuse a multiply and an add: the last bit, not float32's 1e-7
+    np.testing.assert_allclose(np.asarray(jax.jit(plan)(surface)), want, rtol=1e-15, atol=0)
+
+
 def test_whole_attempt_controls_are_settle_swipe_act():
-    cfg = schedule.MotionConfig(dwell_steps=3)
+    cfg = schedule.MotionConfig()
     action = np.array([0.002, -0.001, 0.01, 1.0])
     whole = schedule.whole_attempt_controls(0.01, 0.008, np.array([1e-4, -2e-4]), action, cfg)
     swipe, end = schedule.swipe_controls(0.01, 0.008, np.array([1e-4, -2e-4]), cfg)

@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from flipbot_jax.sac import SAC, SACConfig
+from flipbot_jax.agents.sac.learner import SAC, SACConfig
 
 
 def _train_on_bandit(sac, observation):
@@ -67,7 +67,7 @@ def test_replay_keeps_invalid_rows_out():
 def test_replay_that_cannot_fit_the_device_is_refused_naming_the_field():
     import pytest
 
-    from flipbot_jax import replay
+    from flipbot_jax.agents.sac import replay
 
     per = replay.transition_bytes((60, 60))
     assert per == 2 * 3600 + 44
@@ -79,7 +79,7 @@ def test_replay_that_cannot_fit_the_device_is_refused_naming_the_field():
 
 
 def test_ft_dropout_blanks_the_ft_of_a_share_of_rows_and_keeps_the_depth():
-    from flipbot_jax.sac import drop_ft
+    from flipbot_jax.agents.sac.learner import drop_ft
 
     f = jnp.arange(1.0, 1.0 + 7 * 2000).reshape(2000, 7)
     out = np.asarray(drop_ft(f, jax.random.PRNGKey(3), 0.3))

@@ -13,8 +13,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from flipbot_jax import checkpoint as ckpt_lib
-from flipbot_jax import sweep, training
+from flipbot_jax.training import checkpoint as ckpt_lib
+from flipbot_jax.training import loop, run, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,42 +83,43 @@ def test_member_equals_training_it_alone(tmp_path):
     spec = sweep.load_sweep(write(tmp_path, text))
     (group,) = spec.groups()
     assert len(group) == 4
-    runner = sweep.GroupRunner(group)
-    learners, failed = sweep.train_group(runner)
+    trainer = sweep.group_trainer(group)
+    state, failed = sweep.train_group(trainer, group)
     assert not failed.any()
     member = next(m for m in group if m.seed == 1 and m.cfg.sac.learning_rate == 3e-3
                   and m.cfg.scenes.property_noise == 0.5)
-    training.train(member.cfg, tmp_path / "alone", progress=False, export=False)
-    trainer = training.Trainer(member.cfg)
-    template = trainer.init(jax.random.PRNGKey(member.cfg.seed))
-    alone, _, _ = ckpt_lib.restore_latest(
-        ckpt_lib.manager(tmp_path / "alone" / "checkpoints", 3), *template, member.cfg)
-    mine = runner.member_state(learners, member.index)
+    run.train(member.cfg, tmp_path / "alone", progress=False, export=False)
+    template = loop.Trainer.shared(member.cfg).init([member.cfg.seed], [member.cfg])
+    alone, _ = ckpt_lib.restore_latest(
+        ckpt_lib.manager(tmp_path / "alone" / "checkpoints", 3), template, member.cfg)
+    alone = jax.tree.map(lambda x: x[0], alone.learner)
+    mine = trainer.member(state, member.index).learner
     assert int(mine.gradient_steps) == int(alone.gradient_steps) > 0
-    # vmapped and unbatched matrix products round differently in the last bit: 1e-5
+    # matrix products of four members and of one round differently in the last bit: 1e-5
     leaves_close(mine, alone, atol=1e-5)
-    other = runner.member_state(learners, 0)
+    other = trainer.member(state, 0).learner
     assert not np.allclose(np.asarray(jax.tree.leaves(other.actor_params)[0]),
                            np.asarray(jax.tree.leaves(mine.actor_params)[0]))
 
 
 def test_failed_member_is_isolated(tmp_path):
     (group,) = sweep.load_sweep(write(tmp_path, SWEEP_TOML)).groups()
-    runner = sweep.GroupRunner(group)
-    clean, failed = sweep.train_group(runner)
+    trainer = sweep.group_trainer(group)
+    clean, failed = sweep.train_group(trainer, group)
     assert not failed.any()
 
-    def poison(learners):
-        bad = jax.tree.map(lambda x: x.at[0].set(jnp.nan), learners.critic_params)
-        return learners.replace(critic_params=bad)
+    def poison(state):
+        bad = jax.tree.map(lambda x: x.at[0].set(jnp.nan), state.learner.critic_params)
+        return state.replace(learner=state.learner.replace(critic_params=bad))
 
-    broken, failed = sweep.train_group(runner, edit_init=poison)
+    broken, failed = sweep.train_group(trainer, group, edit_init=poison)
     assert failed.tolist() == [True, False, False, False]
     # the failed member keeps its old networks; its buffer still took the (finite) transitions
-    assert np.isnan(np.asarray(jax.tree.leaves(broken.critic_params)[0][0])).all()
-    np.testing.assert_array_equal(np.asarray(broken.buffer.size), np.asarray(clean.buffer.size))
+    assert np.isnan(np.asarray(jax.tree.leaves(broken.learner.critic_params)[0][0])).all()
+    np.testing.assert_array_equal(np.asarray(broken.learner.buffer.size),
+                                  np.asarray(clean.learner.buffer.size))
     for i in (1, 2, 3):
-        leaves_close(runner.member_state(broken, i), runner.member_state(clean, i), atol=0)
+        leaves_close(trainer.member(broken, i).learner, trainer.member(clean, i).learner, atol=0)
 
 
 def run_train(args, timeout=600):
@@ -174,11 +175,11 @@ def test_resume_after_a_crash_retrains_only_unfinished_groups(tmp_path, monkeypa
 
     real, calls = sweep.train_group, []
 
-    def crash_in_second_group(runner, *args, **kw):
+    def crash_in_second_group(trainer, *args, **kw):
         calls.append(len(calls))
         if len(calls) == 2:
             raise RuntimeError("killed")
-        return real(runner, *args, **kw)
+        return real(trainer, *args, **kw)
 
     monkeypatch.setattr(sweep, "train_group", crash_in_second_group)
     with pytest.raises(RuntimeError, match="killed"):

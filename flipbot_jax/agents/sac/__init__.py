@@ -1,0 +1,1 @@
+"""Soft Actor-Critic with the cross-sensory encoder, in pure JAX."""

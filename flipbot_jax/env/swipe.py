@@ -1,0 +1,70 @@
+"""The swipe primitive: the paper's coarse-to-fine exploration, as one pure function.
+
+1. the sheets settle on the stack while the gripper hovers;
+2. a 60x60 depth crop around the sheet corner is ray cast (metres, z-depth);
+3. the gripper descends to the surface estimated from depth plus a tolerance, the finger is
+   pressurised and presses into the stack, rubs a few millimetres towards the spine, settles;
+4. the six F/T channels (N, N*m, sensor frame) are averaged over the last readings, zeroed by
+   the free-air reading at the end of the hover.
+Written once against the physics interface (`flipbot_jax/physics/backend.py`); jitted and
+vmapped by its caller.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from flipbot_jax.physics import camera, motion
+from flipbot_jax.physics.backend import Look, Physics
+from flipbot_jax.physics.scene import SceneParams
+
+FT_NOISE_SCALE = (1.0, 1.0, 1.0, 0.1, 0.1, 0.1)   # torques' noise, N*m per N of the forces'
+
+
+@struct.dataclass
+class Observation:
+    depth: Any   # (res, res) float32 z-depth of the crop, metres
+    ft: Any      # (6,) float32 fx, fy, fz (N), mx, my, mz (N*m), sensor frame
+
+
+@struct.dataclass
+class SwipeResult:
+    data: Any          # physics state after the swipe (the attempt continues from it)
+    obs: Observation
+    end_pose: Any      # (3,) wrist targets at the end of the swipe
+    diverged: Any      # bool
+
+
+def look(physics: Physics, m, p: SceneParams, d, key: jax.Array) -> Look:
+    """The depth crop of the settled stack in `d` as the camera reports it (noise, depth unit),
+    and the touch planned from the surface it shows."""
+    cam = physics.cfg.camera
+    depth = physics.depth_image(m, d)
+    depth = depth + p.depth_noise_std_m * jax.random.normal(key, depth.shape)
+    depth = camera.read_out(depth, cam, jnp)
+    surface = camera.surface_estimate(depth, cam, jnp)
+    touch, end_pose = motion.swipe_controls(surface, physics.cfg.geometry.pad_radius_m,
+                                            p.pad_offset_m, physics.cfg.motion, jnp)
+    return Look(depth=depth, touch=touch, end_pose=end_pose)
+
+
+def swipe(physics: Physics, m, p: SceneParams, key: jax.Array) -> SwipeResult:
+    """Settle, look, touch, rub, sense. Noise comes from `key`; nothing is NaN on return."""
+    mo, cam = physics.cfg.motion, physics.cfg.camera
+    key_depth, key_ft = jax.random.split(key)
+    settle = motion.settle_controls(mo, jnp, physics.float_dtype)
+    d, seen, ft_free, ft = physics.settle_look_touch(
+        m, physics.initial_data(m, p), settle, lambda d: look(physics, m, p, d, key_depth),
+        mo.tare_window(), mo.ft_window())
+    ft = ft - ft_free   # the free-air reading (gravity on the fingers) is zeroed
+    ft = ft + p.ft_noise_std * jnp.asarray(FT_NOISE_SCALE) * jax.random.normal(key_ft, (6,))
+    depth = seen.depth
+    diverged = physics.diverged(d) | ~jnp.isfinite(ft).all() | ~jnp.isfinite(depth).all()
+    depth, ft = depth.astype(jnp.float32), ft.astype(jnp.float32)
+    obs = Observation(depth=jnp.nan_to_num(depth, nan=cam.max_depth_m),
+                      ft=jnp.where(diverged, 0.0, jnp.nan_to_num(ft)))
+    return SwipeResult(data=d, obs=obs, end_pose=seen.end_pose, diverged=diverged)

@@ -1,0 +1,1 @@
+"""Evaluation: the paper's protocols on any backend, the policies, the experiment table."""

@@ -1,0 +1,166 @@
+"""The experiment table: Markdown laid out like the paper's Table III, CSV, grouped bar chart."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+ROW_FIELDS = ("scenario", "paper", "tilt", "method", "physics", "sr", "sr_low", "sr_high", "pph",
+              "attempts")
+METHOD_ORDER = ("flexflip", "flipbot_no_prop", "flipbot", "exported", "fixed")
+METHOD_LABEL = {"flexflip": "Flex&Flip", "flipbot_no_prop": "w/o prop", "flipbot": "Flipbot",
+                "exported": "exported", "fixed": "fixed action"}
+PHYSICS_LABEL = {"c": "C MuJoCo (float64)", "jax": "MJX, JAX pipeline (float32)",
+                 "warp": "MuJoCo Warp (float32)"}
+
+
+def _order(values, reference):
+    return sorted(set(values), key=lambda v: (reference.index(v) if v in reference else 99, v))
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with Path(path).open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in ROW_FIELDS})
+
+
+def markdown(rows: list[dict]) -> str:
+    """Rows tilt x method, columns scenario x paper, cells 'SR% / PPH' (as Table III)."""
+    scen = _order([r["scenario"] for r in rows], ["book", "box", "single"])
+    papers = _order([r["paper"] for r in rows], ["printer", "coated", "plastic"])
+    methods = _order([r["method"] for r in rows], list(METHOD_ORDER))
+    physics = _order([r.get("physics", "c") for r in rows], list(PHYSICS_LABEL))
+    tilts = sorted({r["tilt"] for r in rows})
+    cols = [(s, p) for s in scen for p in papers]
+    cell = {(r["scenario"], r["paper"], r["tilt"], r["method"], r.get("physics", "c")): r
+            for r in rows}
+    out = []
+    for ph in physics:
+        out += [f"Physics: {PHYSICS_LABEL.get(ph, ph)}. Cells: success rate "
+                "[95% interval] / PPH.", "",
+                "| tilt | method | " + " | ".join(f"{s} {p}" for s, p in cols) + " |",
+                "|---|---|" + "---|" * len(cols)]
+        for t in tilts:
+            for m in methods:
+                cells = []
+                for s, p in cols:
+                    r = cell.get((s, p, t, m, ph))
+                    cells.append("" if r is None else
+                                 f"{100 * r['sr']:.0f}% [{100 * r['sr_low']:.0f}, "
+                                 f"{100 * r['sr_high']:.0f}] / {r['pph']:.0f}")
+                out.append(f"| {t:g} | {METHOD_LABEL.get(m, m)} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def bar_chart(rows: list[dict], path: Path) -> None:
+    """Success rate per scene, one panel per scenario, one bar per method, 95% CI as errors."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    first = _order([r.get("physics", "c") for r in rows], list(PHYSICS_LABEL))[0]
+    rows = [r for r in rows if r.get("physics", "c") == first]
+    scen = _order([r["scenario"] for r in rows], ["book", "box", "single"])
+    papers = _order([r["paper"] for r in rows], ["printer", "coated", "plastic"])
+    tilts = sorted({float(r["tilt"]) for r in rows})
+    methods = _order([r["method"] for r in rows], list(METHOD_ORDER))
+    cell = {(r["scenario"], r["paper"], float(r["tilt"]), r["method"]): r for r in rows}
+    groups = [(p, t) for p in papers for t in tilts]
+    width = 0.8 / len(methods)
+    fig, axes = plt.subplots(len(scen), 1, figsize=(max(6.0, 0.9 * len(groups) + 2), 2.8 * len(scen)),
+                             squeeze=False)
+    x = np.arange(len(groups))
+    for ax, s in zip(axes[:, 0], scen):
+        for j, m in enumerate(methods):
+            got = [cell.get((s, p, t, m)) for p, t in groups]
+            sr = np.array([float(r["sr"]) if r else np.nan for r in got])
+            lo = np.array([float(r["sr_low"]) if r else np.nan for r in got])
+            hi = np.array([float(r["sr_high"]) if r else np.nan for r in got])
+            ax.bar(x + (j - (len(methods) - 1) / 2) * width, 100 * sr, width,
+                   yerr=100 * np.vstack([sr - lo, hi - sr]), capsize=2, color=f"C{j}",
+                   label=METHOD_LABEL.get(m, m))
+        ax.set_xticks(x, [f"{p} {t:g}°" for p, t in groups], fontsize=8)
+        ax.set_ylabel(f"{s}: SR (%)")
+        ax.set_ylim(0, 105)
+        ax.grid(axis="y", alpha=0.3)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, ncol=len(methods), loc="upper right")
+    fig.suptitle("Simulated experiment table (95% Wilson intervals)", x=0.02, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def read_csv(path: Path) -> list[dict]:
+    """The rows of a table.csv written by write_csv, numbers as numbers."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    missing = [k for k in ROW_FIELDS if rows and k not in rows[0]]
+    if missing:
+        raise ValueError(f"{path}: not an experiment table, no column {missing[0]!r}")
+    for r in rows:
+        for k in ("tilt", "sr", "sr_low", "sr_high", "pph"):
+            r[k] = float(r[k])
+        r["attempts"] = int(r["attempts"])
+    return rows
+
+
+PAPER_ORDER = ("flipbot", "flipbot_no_prop", "flexflip")   # the paper's ranking, best first
+
+
+def largest_zero_shot_gap(sr: dict[tuple[str, float], float]) -> dict | None:
+    """The issue's zero-shot gap from {(paper, tilt): SR}: the largest printer SR minus another
+    paper's SR at the same tilt, as dict(points, paper, tilt); None without such a pair."""
+    gaps = [(sr[("printer", t)] - v, p, t) for (p, t), v in sr.items()
+            if p != "printer" and ("printer", t) in sr]
+    if not gaps:
+        return None
+    points, paper, tilt = max(gaps)
+    return dict(points=points, paper=paper, tilt=tilt)
+
+
+def ranking_summary(tables: list[list[dict]]) -> dict:
+    """How a set of tables (one per training seed, say) ranks the three methods: on each
+    table and on the per-scene mean over them, the scenes where Flipbot >= w/o prop >=
+    Flex&Flip, each pair's count, the mean SR (%) per scenario and method, and Flipbot's
+    largest book gap from printer paper to an unseen paper (points)."""
+    def sr_by_scene(rows):
+        return {(r["scenario"], r["paper"], r["tilt"], r["method"]): 100 * r["sr"] for r in rows}
+
+    by_table = [sr_by_scene(t) for t in tables]
+    keys = set.intersection(*(set(t) for t in by_table))
+    mean = {k: sum(t[k] for t in by_table) / len(by_table) for k in keys}
+    scenes = sorted({k[:3] for k in keys if all(k[:3] + (m,) in keys for m in PAPER_ORDER)})
+    if not scenes:
+        raise ValueError(f"no scene has all of the methods {PAPER_ORDER} in every table")
+
+    def summary(sr):
+        at = lambda s, m: sr[s + (m,)]
+        holds = {s: at(s, PAPER_ORDER[0]) >= at(s, PAPER_ORDER[1]) >= at(s, PAPER_ORDER[2])
+                 for s in scenes}
+        pairs = {f"{a}>={b}": sum(at(s, a) >= at(s, b) for s in scenes)
+                 for i, a in enumerate(PAPER_ORDER) for b in PAPER_ORDER[i + 1:]}
+        book_sr = {(p, t): at((sc, p, t), "flipbot") for (sc, p, t) in scenes if sc == "book"}
+        means = {sc: {m: sum(at(s, m) for s in scenes if s[0] == sc)
+                      / sum(s[0] == sc for s in scenes) for m in PAPER_ORDER}
+                 for sc in sorted({s[0] for s in scenes})}
+        return dict(order_holds=sum(holds.values()), pairs=pairs, scenario_means=means,
+                    largest_book_zero_shot_gap=largest_zero_shot_gap(book_sr),
+                    order_fails=[list(s) for s in scenes if not holds[s]])
+
+    return dict(scenes=len(scenes), per_table=[summary(t) for t in by_table], mean=summary(mean))
+
+
+def write_all(rows: list[dict], out: Path) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = dict(csv=out / "table.csv", markdown=out / "table.md", chart=out / "table.png")
+    write_csv(rows, paths["csv"])
+    paths["markdown"].write_text("# Simulated experiment table\n\n" + markdown(rows))
+    bar_chart(rows, paths["chart"])
+    return {k: str(v) for k, v in paths.items()}

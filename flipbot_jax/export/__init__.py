@@ -1,0 +1,1 @@
+"""Export of a trained policy to a NumPy-only folder for the robot controller."""

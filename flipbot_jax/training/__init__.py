@@ -1,0 +1,1 @@
+"""Training: config and presets, the one training function, runs and sweeps, checkpoints."""

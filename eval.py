@@ -59,12 +59,15 @@ def parser() -> argparse.ArgumentParser:
                     help="gripper calibration / surface-height error per attempt, x and z "
                          "(1 sigma, mm; default: training's, 0.3)")
     ap.add_argument("--json", action="store_true")
+    cli.add_compile_cache_flags(ap)
     return ap
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     from flipbot_jax import cli, config_io
+
+    cli.use_compile_cache(args)
     from flipbot_jax.papers import load_paper
     from flipbot_jax.physics.scene import scenario_index, validate_tilt
 

@@ -34,6 +34,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--no-progress", action="store_true",
                     help="no progress bar: a line on stderr every 20 s instead")
+    cli.add_compile_cache_flags(ap)
     ap.add_argument("--sweep", default=None, metavar="SWEEP.toml",
                     help="train every member of a sweep file in batched programs")
     ap.add_argument("--coordinator", default=None, metavar="HOST:PORT",
@@ -66,10 +67,14 @@ def main(argv=None) -> int:
 
 
 def run_job(args) -> int:
+    from flipbot_jax import cli
+
+    cli.use_compile_cache(args)
     if args.sweep is not None:
         return run_sweep(args)
 
     from flipbot_jax import config_io
+    from flipbot_jax.physics.config import warp_available
     from flipbot_jax.training import config, outputs, run
 
     try:
@@ -93,12 +98,21 @@ def run_job(args) -> int:
             except json.JSONDecodeError as err:
                 raise ValueError(f"{cfg_path} is not valid JSON: {err}") from None
             cfg = config.with_overrides(config.TrainConfig.from_dict(saved), overrides)
+            if cfg.sim.backend == "warp" and not warp_available():
+                raise ValueError(f"{out} was trained on physics backend 'warp', which needs "
+                                 "warp-lang here (pip install -e '.[warp]'); its environments' "
+                                 "state is Warp's, so it resumes on Warp only (eval.py "
+                                 "evaluates it on any backend)")
     except ValueError as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
+    why = ""
+    if args.preset == "gpu" and "sim.backend" not in overrides:   # the preset chose it
+        why = (" (warp-lang is installed)" if warp_available()
+               else " (warp-lang is not installed: MJX's JAX pipeline)")
     print(f"train.py: {args.preset if not args.resume else 'resumed'} run on physics backend "
-          f"{cfg.sim.backend!r}, {cfg.num_envs} environments, {cfg.iterations} iterations, "
+          f"{cfg.sim.backend!r}{why}, {cfg.num_envs} environments, {cfg.iterations} iterations, "
           f"into {out}", file=sys.stderr)
     outputs.write_json(out / "config.json", cfg.to_dict())   # atomic: a resume reads it
     summary = run.train(cfg, out, resume=bool(args.resume), progress=not args.no_progress)

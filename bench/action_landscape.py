@@ -40,7 +40,7 @@ MAX_OFFSET_UM = 1000.0
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="book")
     ap.add_argument("--paper", default="printer")
     ap.add_argument("--tilt", type=float, default=0.0)

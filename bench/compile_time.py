@@ -23,7 +23,7 @@ from common import add_sim_flags, settings, sim_config  # noqa: E402
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--motion", choices=("short", "default"), default="short")
     add_sim_flags(ap)

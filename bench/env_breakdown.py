@@ -30,7 +30,7 @@ PARTS = ("depth", "swipe", "settle", "touch", "attempt", "step")
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated, of {PARTS}")
     ap.add_argument("--repeats", type=int, default=1, help="timed calls after the warm one")

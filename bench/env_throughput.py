@@ -24,7 +24,7 @@ from common import ALL_SCENES, add_sim_flags, settings, sim_config  # noqa: E402
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--iters", type=int, default=3, help="timed batched steps after compile")
     ap.add_argument("--c-batch", type=int, default=None, help="C MuJoCo attempts (default 8/core)")

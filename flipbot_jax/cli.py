@@ -31,3 +31,31 @@ def sim_config(items: list[str], backend: str | None = None):
     if backend is not None:
         overrides = {"backend": backend} | overrides
     return config_io.with_overrides(SimConfig(), overrides, prefix="sim.")
+
+
+def add_compile_cache_flags(ap: argparse.ArgumentParser) -> None:
+    """--compile-cache DIR / --no-compile-cache: JAX's persistent compilation cache."""
+    ap.add_argument("--compile-cache", default=None, metavar="DIR",
+                    help="JAX's persistent compilation cache: programs compiled once are read "
+                         "back by the next run (default $FLIPBOT_JAX_COMPILE_CACHE or "
+                         "~/.cache/flipbot_jax/xla)")
+    ap.add_argument("--no-compile-cache", action="store_true",
+                    help="compile every program afresh")
+
+
+def use_compile_cache(args) -> str | None:
+    """Turn JAX's persistent compilation cache on in the folder the flags name (a cache the
+    environment already set, JAX_COMPILATION_CACHE_DIR, is kept); returns the folder."""
+    import os
+    from pathlib import Path
+
+    import jax
+
+    if args.no_compile_cache:
+        return None
+    folder = (args.compile_cache or os.environ.get("JAX_COMPILATION_CACHE_DIR")
+              or os.environ.get("FLIPBOT_JAX_COMPILE_CACHE")
+              or str(Path.home() / ".cache" / "flipbot_jax" / "xla"))
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", folder)
+    return folder

@@ -201,9 +201,8 @@ def test_warp_without_warp_lang_says_what_to_install(monkeypatch):
 
 
 def test_warp_batch_bound_checked_before_anything_runs():
-    """A batch above warp.max_batch would overflow MuJoCo Warp's contact arrays: refused."""
-    import dataclasses
-
+    """A batch above warp.max_batch would overflow MuJoCo Warp's contact arrays: refused; what
+    steps a batch sizes the buffers to it."""
     import jax
 
     from flipbot_jax.env import env as env_lib
@@ -220,10 +219,13 @@ def test_warp_batch_bound_checked_before_anything_runs():
     warp_env.check_batch(2)
     with pytest.raises(ValueError, match="warp.max_batch"):
         env_lib.PaperStackEnv.batch_reset(warp_env, jax.random.PRNGKey(0), 3)
-    from flipbot_jax.training.config import PRESETS
+    # what steps a batch sizes Warp's buffers to it (the other backends need no size)
+    assert env.sized(64) is env
+    sized = env_lib.PaperStackEnv.sized.__get__(warp_env)
+    import unittest.mock
 
-    with pytest.raises(ValueError, match="num_envs"):
-        dataclasses.replace(PRESETS["tiny"], sim=cfg.sim, num_envs=3)
+    with unittest.mock.patch.object(env_lib, "PaperStackEnv", lambda c: c):
+        assert sized(2) is warp_env and sized(64).sim.warp.max_batch == 64
 
 
 def test_scene_mapping_follows_the_physics():

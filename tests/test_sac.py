@@ -69,12 +69,16 @@ def test_replay_that_cannot_fit_the_device_is_refused_naming_the_field():
 
     from flipbot_jax.agents.sac import replay
 
-    per = replay.transition_bytes((60, 60))
-    assert per == 2 * 3600 + 44
-    # 32 members of 100,000 transitions, old and new buffer: about 43 GiB
+    # the conv encoder keeps the whole crop (float16), the pooled one its 7 features only
+    assert replay.transition_bytes((60, 60)) == 7 * 4 + 2 * 3600 + 4 * 4 + 4
+    assert replay.transition_bytes((1, 1)) == 7 * 4 + 2 + 4 * 4 + 4 == 50
+    assert SAC(SACConfig(), (60, 60)).stored_depth_shape == (1, 1)
+    assert SAC(SACConfig(encoder="conv"), (60, 60)).stored_depth_shape == (60, 60)
+    # 32 members of 100,000 transitions with crops, old and new buffer: about 43 GiB
     replay.check_fits(100_000, 32, (60, 60), bytes_limit=64 * 2**30)
     with pytest.raises(ValueError, match="buffer_size"):
         replay.check_fits(100_000, 32, (60, 60), bytes_limit=40 * 2**30)
+    replay.check_fits(100_000, 32, (1, 1), bytes_limit=1 * 2**30)   # 0.3 GiB without them
     replay.check_fits(10**9, 32, (60, 60), bytes_limit=None)   # no limit known (CPU): no check
 
 
@@ -107,3 +111,23 @@ def test_ft_dropout_out_of_range_or_without_ft_is_refused_naming_the_field():
     for bad in (dict(ft_dropout=1.0), dict(ft_dropout=-0.1), dict(ft_dropout=0.5, no_prop=True)):
         with pytest.raises(ValueError, match="ft_dropout"):
             SACConfig(**bad)
+
+
+def test_replay_keeps_the_crop_only_for_the_conv_encoder():
+    """A row keeps the pooled features the policy reads; the crop itself only where the conv
+    encoder reads it. Both encoders learn from what they keep."""
+    depth = jax.random.uniform(jax.random.PRNGKey(1), (3, 6, 6), minval=0.2, maxval=0.3)
+    ft = jax.random.normal(jax.random.PRNGKey(2), (3, 6))
+    for encoder, kept in (("pooled", (1, 1)), ("conv", (6, 6))):
+        sac = SAC(SACConfig(batch_size=2, hidden=(8,), latent=4, encoder=encoder), (6, 6))
+        state = sac.init(jax.random.PRNGKey(0), 8)
+        state = sac.observe(state, depth, ft, jnp.zeros((3, 4)), jnp.ones(3), jnp.ones(3, bool))
+        data = state.buffer.data
+        assert data.depth.shape == (8,) + kept
+        np.testing.assert_allclose(np.asarray(data.features[:3]),
+                                   np.asarray(sac.features(depth, ft)), rtol=1e-6)
+        if encoder == "conv":
+            np.testing.assert_allclose(np.asarray(data.depth[:3], np.float32), np.asarray(depth),
+                                       atol=2e-4)
+        new, metrics = sac.update(state)
+        assert np.isfinite(float(metrics["critic_loss"])) and int(new.gradient_steps) == 1

@@ -164,8 +164,9 @@ def test_short_run_beats_random_actions(tmp_path):
 
 
 def test_final_evaluation_also_on_book_printer_0(tmp_path, monkeypatch):
-    """A run trained on other scenes is evaluated on its own scenes and, separately, on the
-    reference scene of the targets (book, printer paper of nominal weight, 0 deg)."""
+    """A run trained on other scenes is evaluated on its own scenes (by the training program,
+    learning nothing) and, separately, on the reference scene of the targets (book, printer
+    paper of nominal weight, 0 deg)."""
     seen = []
     real = run.evaluate
 
@@ -177,7 +178,21 @@ def test_final_evaluation_also_on_book_printer_0(tmp_path, monkeypatch):
     cfg = with_overrides(TINY, {"iterations": 1, "scenes.tilts_deg": [30.0],
                                 "scenes.weight_range": [0.8, 1.2]})
     summary = run.train(cfg, tmp_path, progress=False, export=False)
-    assert [s.tilts_deg for s in seen] == [(30.0,), (0.0,)]
-    assert [s.weight_range for s in seen] == [(0.8, 1.2), (1.0, 1.0)]
-    assert seen[1].property_noise == cfg.scenes.property_noise
+    assert [(s.tilts_deg, s.weight_range) for s in seen] == [((0.0,), (1.0, 1.0))]
+    assert seen[0].property_noise == cfg.scenes.property_noise
+    assert 0.0 <= summary["eval_success_rate"] <= 1.0
     assert 0.0 <= summary["eval_book_printer_0_success_rate"] <= 1.0
+
+
+def test_evaluation_runs_the_training_program():
+    """Trainer.evaluate: the deterministic policy on fresh stacks through the compiled
+    training iteration (no new program), the same rate twice."""
+    trainer = loop.Trainer.shared(TINY)
+    state = trainer.init([0], [TINY])
+    trainer.iteration(state, 0, 0, [0])
+    compiled = trainer._iteration._cache_size()
+    a = trainer.evaluate(state, [0], [TINY], 8)
+    b = trainer.evaluate(state, [0], [TINY], 8)
+    assert a.shape == (1,) and 0.0 <= a[0] <= 1.0 and a[0] == b[0]
+    # the shared trainer may hold programs of other tests in this worker: count new ones
+    assert trainer._iteration._cache_size() == compiled

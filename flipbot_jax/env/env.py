@@ -172,6 +172,16 @@ class PaperStackEnv:
                         page=state.scene.page, scenario=state.scene.scenario)
 
     # --- batches ----------------------------------------------------------------------------
+    def sized(self, batch: int) -> "PaperStackEnv":
+        """This environment for programs that step `batch` environments in one call: MuJoCo
+        Warp allocates contacts for a whole call, so its buffers are sized to the batch (the
+        other backends need no size)."""
+        warp = self.cfg.sim.warp
+        if self.cfg.sim.backend != "warp" or warp.max_batch == batch:
+            return self
+        sim = dataclasses.replace(self.cfg.sim, warp=dataclasses.replace(warp, max_batch=batch))
+        return PaperStackEnv(dataclasses.replace(self.cfg, sim=sim))
+
     def check_batch(self, batch: int) -> None:
         """Refuse, before anything compiles, a batch the backend cannot step."""
         sim = self.cfg.sim

@@ -206,8 +206,7 @@ def _physics(sim_cfg: SimConfig, n: int, pad_offset_std: float):
     if key not in _COMPILED:
         # finished stacks are replaced from this distribution, but those lanes no longer count
         env = PaperStackEnv(EnvConfig(sim=sim_cfg, scenes=SceneDistribution(
-            tilt_jitter_deg=0.0, property_noise=0.0, pad_offset_std_m=pad_offset_std)))
-        env.check_batch(n)
+            tilt_jitter_deg=0.0, property_noise=0.0, pad_offset_std_m=pad_offset_std))).sized(n)
         reset_to, step, _ = jitted_reset_and_step(env)   # one compiled program for both
         _COMPILED[key] = (reset_to, step, env.cfg.grid)
     return _COMPILED[key]

@@ -17,19 +17,29 @@ from flipbot_jax.physics.motion import MotionConfig
 from flipbot_jax.physics.scene import PhysicsConfig
 
 BACKENDS = ("c", "jax", "warp")
+
+
+def warp_available() -> bool:
+    """Whether MuJoCo Warp's package (warp-lang) is installed here."""
+    import importlib.util
+
+    return importlib.util.find_spec("warp") is not None
 # Warp's determinism guarantees kept by each setting of WarpConfig.determinism: "all" gives
-# identical inputs identical outcomes; "order" keeps the contact order and the constraint rows
-# canonical but sums atomically in any order; "none" is Warp's fastest (BENCHMARKS.md)
+# identical inputs identical outcomes by construction; "order" keeps the contact order and the
+# constraint rows canonical but sums atomically in any order; "none" is Warp's fastest, and
+# identical inputs of a batch did not always give identical outcomes (BENCHMARKS.md)
 WARP_DETERMINISM = {"all": ("CONTACTS", "CONSTRAINT", "ATOMICS"),
                     "order": ("CONTACTS", "CONSTRAINT"), "none": ()}
 
 
 @dataclasses.dataclass(frozen=True)
 class WarpConfig:
-    """MuJoCo Warp's options. Warp allocates contacts for a whole batch at once, so it is told
-    the largest batch it will step."""
+    """MuJoCo Warp's options. Warp allocates contacts for a whole call at once, so it is told
+    the batch it steps: the trainer, the evaluation and the benchmarks size `max_batch` to
+    their programs' batch (`PaperStackEnv.sized`)."""
 
-    determinism: str = "all"
+    determinism: str = "order"     # identical inputs gave identical outcomes in every
+                                   # measured run; "all" guarantees it, slower (BENCHMARKS.md)
     max_batch: int = 4096
     contacts_per_env: int = 128      # the default model peaks at about 85
     constraints_per_env: int = 640

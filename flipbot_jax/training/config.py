@@ -14,7 +14,7 @@ from flipbot_jax.agents.sac.learner import SACConfig
 from flipbot_jax.env.actions import ActionGrid
 from flipbot_jax.env.env import EnvConfig
 from flipbot_jax.env.scenes import SceneDistribution
-from flipbot_jax.physics.config import SimConfig
+from flipbot_jax.physics.config import SimConfig, warp_available
 
 CONFIG_FORMAT = "flipbot_jax.train/2"
 # fields that shape a run but no compiled program (a resume may change all but the seed)
@@ -56,9 +56,6 @@ class TrainConfig:
                              f"sac.batch_size ({self.sac.batch_size})")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError("train field 'max_minutes' must be positive")
-        if self.sim.backend == "warp" and self.num_envs > self.sim.warp.max_batch:
-            raise ValueError(f"train field 'num_envs' ({self.num_envs}) exceeds sim field "
-                             f"'warp.max_batch' ({self.sim.warp.max_batch})")
 
     def program_config(self) -> "TrainConfig":
         """The config with the fields that change no compiled program at their defaults: the
@@ -127,11 +124,12 @@ PRESETS = {
     # the README's main job: C MuJoCo physics on every CPU core, learner in JAX
     "cpu": TrainConfig(num_envs=16, iterations=300, gradient_steps=16, learning_starts=64,
                        max_minutes=13.0),
-    # the full run on one accelerator: MJX physics and learner in one compiled iteration;
-    # 256 gradient steps cost little beside 1,024 attempts and reach 90% in 4 iterations
+    # the full run on one accelerator: physics and learner in one compiled iteration, on
+    # MuJoCo Warp where warp-lang is installed, else MJX's JAX pipeline; 256 gradient steps
+    # cost little beside 1,024 attempts and reach 90% in 4 iterations
     "gpu": TrainConfig(num_envs=1024, iterations=60, gradient_steps=256, learning_starts=1024,
                        buffer_size=100_000, sac=SACConfig(batch_size=256),
-                       sim=SimConfig(backend="jax")),
+                       sim=SimConfig(backend="warp" if warp_available() else "jax")),
     # tests: a handful of attempts
     "tiny": TrainConfig(num_envs=4, iterations=3, gradient_steps=2, learning_starts=4,
                         buffer_size=64, checkpoint_every=2, eval_attempts=8,

@@ -66,7 +66,6 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, n_members: int = 1, devices=None):
         self.cfg = cfg
-        self.env = PaperStackEnv(cfg.env_config())
         res = cfg.sim.camera.resolution
         self.sac = SAC(cfg.sac, (res, res))
         self.mesh = member_mesh(n_members, devices)
@@ -75,11 +74,13 @@ class Trainer:
         cfg.check_devices(env_devices)
         self.size = -(-n_members // per_device) * per_device   # padded with copies of the last
         self.local_envs = cfg.num_envs // env_devices
-        self.env.check_batch(self.local_envs)
-        replay.check_fits(cfg.buffer_size, self.size // per_device, (res, res),
-                          replay.device_bytes_limit())
+        # one call steps every local member's environments (vmapped together)
+        self.env = PaperStackEnv(cfg.env_config()).sized(
+            self.size // per_device * self.local_envs)
+        replay.check_fits(cfg.buffer_size, self.size // per_device,
+                          self.sac.stored_depth_shape, replay.device_bytes_limit())
         self.members = NamedSharding(self.mesh, P("members"))
-        spec = TrainState(learner=P("members"), env=P("members", "envs"))
+        spec = TrainState(learner=P("members"), env=self._env_specs(self.size // per_device))
         by_member = P("members")
         # (the learner is computed alike on every device of the 'envs' axis, from the member's
         # gathered attempts: replicated there, as its spec says, though no type tracks it)
@@ -87,9 +88,23 @@ class Trainer:
             jax.vmap(self.member_init), mesh=self.mesh, in_specs=(by_member,) * 3,
             out_specs=spec, check_vma=False))
         self._iteration = jax.jit(jax.shard_map(
-            jax.vmap(self.member_iteration, in_axes=(0, None, 0)), mesh=self.mesh,
-            in_specs=(spec, P(), by_member), out_specs=(spec, by_member, by_member, by_member),
-            check_vma=False))
+            jax.vmap(self.member_iteration, in_axes=(0, None, 0, None)), mesh=self.mesh,
+            in_specs=(spec, P(), by_member, P()),
+            out_specs=(spec, by_member, by_member, by_member), check_vma=False))
+
+    def _env_specs(self, local_members: int):
+        """How each leaf of the members' environment state lies on the mesh: a member and an
+        environment axis first, except where a backend keeps one buffer for a whole call
+        (MuJoCo Warp's contacts), which every device holds whole."""
+        def reset(key):
+            keys = jax.random.split(key, self.local_envs)
+            return jax.vmap(lambda k: self.env.reset(k, jnp.float32(0)))(keys)
+
+        keys = jax.random.split(jax.random.PRNGKey(0), local_members)
+        shapes = jax.eval_shape(jax.vmap(reset), keys)
+        lead = (local_members, self.local_envs)
+        self.env_batched = jax.tree.map(lambda s: s.shape[:2] == lead, shapes)
+        return jax.tree.map(lambda b: P("members", "envs") if b else P(), self.env_batched)
 
     # --- one member (traced) ------------------------------------------------------------
     def member_init(self, key: jax.Array, hyper, property_noise) -> TrainState:
@@ -100,15 +115,21 @@ class Trainer:
         env = jax.vmap(lambda k: self.env.reset(k, property_noise))(keys)
         return TrainState(learner=learner, env=env)
 
-    def member_iteration(self, state: TrainState, attempts, key: jax.Array):
-        """One iteration of one member: (state, stats (len(STAT_FIELDS),), metrics, ok)."""
+    def member_iteration(self, state: TrainState, attempts, key: jax.Array, evaluating):
+        """One iteration of one member: (state, stats (len(STAT_FIELDS),), metrics, ok). With
+        `evaluating` (a traced bool) the member acts with its deterministic policy and learns
+        nothing: the evaluation runs this same program."""
         learner = state.learner
         obs = state.env.swipe.obs
         depth, ft = self._gather(obs.depth), self._gather(obs.ft)
-        action = self.choose_action(learner, depth, ft, attempts, key)
+        action = jnp.where(evaluating,
+                           self.sac.act(learner, depth, ft, None, deterministic=True),
+                           self.choose_action(learner, depth, ft, attempts, key))
         env, info = jax.vmap(self.env.step)(state.env, self._local(action))
         info = jax.tree.map(self._gather, info)
-        learned, metrics = self.learn(learner, depth, ft, action, info.reward, ~info.diverged)
+        learned, metrics = jax.lax.cond(
+            evaluating, lambda: (learner, {k: jnp.float32(0) for k in METRIC_KEYS}),
+            lambda: self.learn(learner, depth, ft, action, info.reward, ~info.diverged))
         ok = jnp.stack([jnp.isfinite(x).all() for x in jax.tree.leaves(
             (learned.actor_params, learned.critic_params, learned.log_temperature,
              metrics))]).all()
@@ -168,8 +189,26 @@ class Trainer:
         seeds = self._padded(seeds)
         keys = np.stack([np.asarray(jax.random.fold_in(jax.random.PRNGKey(s), it))
                          for s in seeds])
-        state, stats, metrics, ok = self._iteration(state, attempts, self.to_global(keys))
+        state, stats, metrics, ok = self._iteration(state, attempts, self.to_global(keys),
+                                                    False)
         return state, self.to_host(stats), jax.tree.map(self.to_host, metrics), self.to_host(ok)
+
+    def evaluate(self, state: TrainState, seeds, configs, attempts: int) -> np.ndarray:
+        """Each member's success rate with its deterministic policy over at least `attempts`
+        fresh stacks of the training scenes: rounds of the init program (fresh stacks; its new
+        learner is not used) and one iteration each, learning nothing. No program is compiled
+        for it."""
+        rounds = -(-attempts // self.cfg.num_envs)
+        eval_seeds = [10**6 + s for s in self._padded(seeds)]
+        successes = np.zeros(self.size)
+        for r in range(rounds):
+            fresh = self.init([s + 7919 * r for s in eval_seeds], configs)
+            probe = state.replace(env=fresh.env)
+            _, stats, _, _ = self._iteration(
+                probe, self.cfg.learning_starts, self.to_global(np.stack(
+                    [np.asarray(jax.random.PRNGKey(s)) for s in eval_seeds])), True)
+            successes += self.to_host(stats)[:, 0] * self.cfg.num_envs
+        return successes / (rounds * self.cfg.num_envs)
 
     def _padded(self, values):
         """Per-member values padded to the group's size with copies of the last (one value
@@ -208,10 +247,13 @@ class Trainer:
         return programs[env.cfg, batch]
 
     def member(self, state: TrainState, i: int) -> TrainState:
-        """Member i's state alone (no member axis), on every process."""
-        take = jax.jit(lambda tree: jax.tree.map(lambda x: x[i], tree),
-                       out_shardings=NamedSharding(self.mesh, P()))
-        return take(state)
+        """Member i's state alone (no member axis; a buffer a backend keeps for a whole call
+        stays whole), on every process."""
+        def take(state):
+            env = jax.tree.map(lambda x, b: x[i] if b else x, state.env, self.env_batched)
+            return TrainState(learner=jax.tree.map(lambda x: x[i], state.learner), env=env)
+
+        return jax.jit(take, out_shardings=NamedSharding(self.mesh, P()))(state)
 
 
 def _stats(info) -> jax.Array:
@@ -228,15 +270,16 @@ def tree_is_finite(tree) -> bool:
 
 def evaluate(trainer: Trainer, learner, key: jax.Array, attempts: int, scenes) -> float:
     """Success rate of one member's deterministic policy (`learner`, no member axis) over
-    `attempts` fresh stacks of `scenes` (a SceneDistribution, its randomisation included)."""
+    `attempts` fresh stacks of `scenes` (a SceneDistribution, its randomisation included),
+    scenes other than the training ones (`Trainer.evaluate` runs those): one program compiled
+    for them."""
     import dataclasses
 
     env = trainer.env
     if scenes != env.cfg.scenes:
         env = PaperStackEnv(dataclasses.replace(env.cfg, scenes=scenes))
     batch = min(attempts, trainer.cfg.num_envs * 4)
-    env.check_batch(batch)
-    run = trainer.evaluation_program(env, batch)
+    run = trainer.evaluation_program(env.sized(batch), batch)
     succ, done = 0.0, 0
     while done < attempts:
         key, k = jax.random.split(key)

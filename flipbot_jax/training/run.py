@@ -94,11 +94,11 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, progress: bool = Tr
     outputs.write_json(out / "summary.json", summary)   # kept if an evaluation dies
     learner = trainer.member(state, 0).learner
     if final_eval:
-        k_eval = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 10**6)
-        summary["eval_success_rate"] = evaluate(trainer, learner, k_eval, cfg.eval_attempts,
-                                                scenes=cfg.scenes)
+        summary["eval_success_rate"] = float(trainer.evaluate(state, seeds, [cfg],
+                                                              cfg.eval_attempts)[0])
         outputs.write_json(out / "summary.json", summary)
         reference = book_printer_0(cfg.scenes)
+        k_eval = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 10**6)
         summary["eval_book_printer_0_success_rate"] = (
             summary["eval_success_rate"] if reference == cfg.scenes
             else evaluate(trainer, learner, k_eval, cfg.eval_attempts, scenes=reference))

@@ -240,8 +240,11 @@ def run_sweep(spec: SweepSpec, out: Path, progress: bool = True, export: bool = 
             j = min(ok, key=lambda j: _rank_key(group_rows[j]))
             if state["best"] is None or _rank_key(group_rows[j]) < _rank_key(state["best"]):
                 state["best"] = group_rows[j]
+                rates = trainer.evaluate(group_state, [m.seed for m in members],
+                                         [m.cfg for m in members], members[j].cfg.eval_attempts)
                 state["best_summary"] = _replace_best(
-                    trainer, members[j], trainer.member(group_state, j), out, export)
+                    trainer, members[j], trainer.member(group_state, j), out, export,
+                    float(rates[j]))
         state["groups"][str(g)] = dict(rows=group_rows,
                                        curves={str(m.index): curves[m.index] for m in members})
         if writer:
@@ -302,7 +305,8 @@ def _sync(name: str) -> None:
         multihost_utils.sync_global_devices(name)
 
 
-def _replace_best(trainer, member, member_state, out: Path, export: bool) -> dict:
+def _replace_best(trainer, member, member_state, out: Path, export: bool,
+                  eval_rate: float) -> dict:
     """Write a new best member to out/best.staging, then swap it in for out/best."""
     import shutil
 
@@ -312,7 +316,7 @@ def _replace_best(trainer, member, member_state, out: Path, export: bool) -> dic
             if folder.exists():
                 shutil.rmtree(folder)
     _sync("best: staging cleared")
-    summary = _save_best(trainer, member, member_state, staging, export)
+    summary = _save_best(trainer, member, member_state, staging, export, eval_rate)
     _sync("best: staged")
     if jax.process_index() == 0:
         if best.exists():
@@ -341,11 +345,10 @@ def _rank_key(row: dict):
 
 
 def _save_best(trainer: Trainer, member: Member, member_state, folder: Path,
-               export: bool) -> dict:
+               export: bool, eval_rate: float) -> dict:
     """The best member as an ordinary run: its final state as a one-member checkpoint, its
-    config and its export."""
+    config, its evaluation and its export."""
     from flipbot_jax.training import checkpoint as ckpt_lib
-    from flipbot_jax.training.loop import evaluate
 
     cfg = member.cfg
     # host arrays with a member axis of one, a single run's layout: every process holds the
@@ -355,9 +358,7 @@ def _save_best(trainer: Trainer, member: Member, member_state, folder: Path,
     ckpt_lib.save(mgr, cfg.iterations, state, cfg,
                   dict(iteration=cfg.iterations, attempts=cfg.iterations * cfg.num_envs,
                        robot_s=0.0, wall_s=0.0))
-    out = dict(best_eval_success_rate=evaluate(trainer, member_state.learner,
-                                               jax.random.PRNGKey(10**6 + cfg.seed),
-                                               cfg.eval_attempts, scenes=cfg.scenes))
+    out = dict(best_eval_success_rate=eval_rate)
     if jax.process_index() == 0:
         write_json(folder / "config.json", cfg.to_dict())
         if export:

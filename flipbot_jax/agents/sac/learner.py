@@ -127,6 +127,9 @@ class SAC:
     def __init__(self, cfg: SACConfig, depth_shape: tuple[int, int]):
         self.cfg = cfg
         self.depth_shape = depth_shape
+        # what the replay buffer keeps of the crop: all of it for the conv encoder, nothing
+        # (a 1x1 placeholder) where the encoder reads the pooled features alone
+        self.stored_depth_shape = tuple(depth_shape) if cfg.encoder == "conv" else (1, 1)
         self.actor = networks.Actor(cfg.hidden, cfg.latent, cfg.encoder)
         self.critic = networks.TwinCritic(cfg.hidden, cfg.latent, cfg.encoder)
         # Adam's moment scaling; the step size is applied from `LearnerState.hyper`
@@ -162,7 +165,7 @@ class SAC:
             target_critic_params=critic_params, log_temperature=log_t,
             actor_opt=self.opt.init(actor_params), critic_opt=self.opt.init(critic_params),
             temperature_opt=self.opt.init(log_t), normalizer=Normalizer.create(),
-            buffer=ReplayBuffer.create(buffer_size, self.depth_shape), key=k_s,
+            buffer=ReplayBuffer.create(buffer_size, self.stored_depth_shape), key=k_s,
             gradient_steps=jnp.int32(0), hyper=hyper)
 
     # --- acting -------------------------------------------------------------------------
@@ -183,7 +186,7 @@ class SAC:
         cfg = self.cfg
         key, k_batch, k_pi = jax.random.split(state.key, 3)
         batch = state.buffer.sample(k_batch, cfg.batch_size)
-        f = state.normalizer(self.features(batch.depth.astype(jnp.float32), batch.ft))
+        f = state.normalizer(batch.features)
         if cfg.ft_dropout:   # a key of its own only then: runs without it keep their streams
             k_pi, k_drop = jax.random.split(k_pi)
             f = drop_ft(f, k_drop, cfg.ft_dropout)
@@ -237,6 +240,8 @@ class SAC:
     def observe(self, state: LearnerState, depth, ft, action, reward, valid) -> LearnerState:
         """Insert a batch of attempts (invalid = diverged are kept out) and update the normaliser."""
         feats = self.features(depth, ft)
+        kept = depth if self.cfg.encoder == "conv" else jnp.zeros(
+            depth.shape[:-2] + self.stored_depth_shape, depth.dtype)
         return state.replace(
-            buffer=state.buffer.insert(depth, ft, action, reward, valid),
+            buffer=state.buffer.insert(feats, kept, action, reward, valid),
             normalizer=state.normalizer.update(feats, valid))

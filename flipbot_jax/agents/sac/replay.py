@@ -1,4 +1,7 @@
-"""A fixed-shape replay buffer on the device: pure insert / sample."""
+"""A fixed-shape replay buffer on the device: pure insert / sample.
+
+A row holds the pooled features the policy reads (7 numbers) and, for the conv encoder only,
+the depth crop: with the default pooled encoder a row is 50 bytes, not the crop's 7 kB."""
 
 from __future__ import annotations
 
@@ -38,10 +41,10 @@ def check_fits(capacity: int, buffers_per_device: int, depth_shape: tuple[int, i
 
 @struct.dataclass
 class Batch:
-    depth: Any    # (n, res, res) float16, m
-    ft: Any       # (n, 6)
-    action: Any   # (n, 4) in [-1, 1]
-    reward: Any   # (n,)
+    features: Any  # (n, 7) float32: the pooled features, mean depth (m) and F/T, as observed
+    depth: Any     # (n, res, res) float16 (m) for the conv encoder; (n, 1, 1) zeros for pooled
+    action: Any    # (n, 4) in [-1, 1]
+    reward: Any    # (n,)
 
 
 @struct.dataclass
@@ -52,23 +55,26 @@ class ReplayBuffer:
 
     @classmethod
     def create(cls, capacity: int, depth_shape: tuple[int, int]) -> "ReplayBuffer":
-        data = Batch(depth=jnp.zeros((capacity,) + tuple(depth_shape), jnp.float16),
-                     ft=jnp.zeros((capacity, 6)), action=jnp.zeros((capacity, 4)),
-                     reward=jnp.zeros((capacity,)))
+        """An empty buffer; `depth_shape` is what a row keeps of the crop ((1, 1) where the
+        encoder reads only the pooled features)."""
+        data = Batch(features=jnp.zeros((capacity, 7), jnp.float32),
+                     depth=jnp.zeros((capacity,) + tuple(depth_shape), jnp.float16),
+                     action=jnp.zeros((capacity, 4), jnp.float32),
+                     reward=jnp.zeros((capacity,), jnp.float32))
         return cls(data=data, position=jnp.int32(0), size=jnp.int32(0))
 
     @property
     def capacity(self) -> int:
         return self.data.reward.shape[0]
 
-    def insert(self, depth, ft, action, reward, valid) -> "ReplayBuffer":
+    def insert(self, features, depth, action, reward, valid) -> "ReplayBuffer":
         """Write the rows where valid is True, in order, at the ring position."""
         cap = self.capacity
         valid = valid.astype(jnp.int32)
         offset = jnp.cumsum(valid) - 1
         idx = jnp.where(valid > 0, (self.position + offset) % cap, cap)  # cap = dropped
         put = lambda buf, x: buf.at[idx].set(x.astype(buf.dtype), mode="drop")
-        data = Batch(depth=put(self.data.depth, depth), ft=put(self.data.ft, ft),
+        data = Batch(features=put(self.data.features, features), depth=put(self.data.depth, depth),
                      action=put(self.data.action, action), reward=put(self.data.reward, reward))
         n = valid.sum()
         return ReplayBuffer(data=data, position=(self.position + n) % cap,

@@ -13,7 +13,13 @@
 #   seeds        train.py --preset gpu (12 iterations) for SEEDS (default 0 1 2), with and
 #                without F/T, then one eval.py call over all of them (a table per seed, their
 #                mean, summary.json); everything it writes is also packed into OUT/seeds.tgz
-#                (one file to copy back; checkpoints left out)
+#                (one file to copy back; checkpoints left out). The six trainings and the table
+#                take about 13 minutes on one H200, more than one call: with RUNS set to a
+#                folder that outlives the call (RUNS=/tmp/runs), the same job run again skips
+#                the trainings that finished
+#   variants     with the seeds job's policies (the same RUNS): the tables with the nuisance off,
+#                with the old baseline (--flexflip surface), and at 0.5x and 2x the nuisance;
+#                packed into OUT/variants.tgz
 # Warp jobs need warp-lang (bench/warp_pieces.sh) and run without JAX's preallocation, since
 # Warp allocates its own GPU memory beside JAX's pool.
 out=${1:?output folder}; shift
@@ -51,19 +57,34 @@ for job in "$@"; do
   table)      run "table_$backend" 500 eval.py --json --backend "$backend" --batch 2 --segments 6 \
                 --checkpoint "${RUN:-runs/gpu}" --no-prop-checkpoint "${NO_PROP_RUN:-runs/gpu_no_prop}" \
                 --out "$out/table" ;;
-  seeds)      ckpts=()
+  seeds)      ckpts=(); runs=${RUNS:-$out/runs}   # a RUNS kept between calls resumes
               for seed in ${SEEDS:-0 1 2}; do
-                run "train_s$seed" 250 train.py --preset gpu --set iterations=12 --seed "$seed" \
-                  --set "sim.backend=$backend" --out "$out/runs/s$seed" --no-progress
-                run "train_s${seed}_no_prop" 250 train.py --preset gpu --set iterations=12 \
-                  --seed "$seed" --no-prop --set "sim.backend=$backend" \
-                  --out "$out/runs/s${seed}_no_prop" --no-progress
-                ckpts+=(--checkpoint "$out/runs/s$seed" --no-prop-checkpoint "$out/runs/s${seed}_no_prop")
+                for prop in "" _no_prop; do
+                  name=s$seed$prop
+                  [[ -f $runs/$name/summary.json ]] && continue   # trained by an earlier call
+                  run "train_$name" 400 train.py --preset gpu --set iterations=12 --seed "$seed" \
+                    ${prop:+--no-prop} --set "sim.backend=$backend" --out "$runs/$name" --no-progress
+                done
+                ckpts+=(--checkpoint "$runs/s$seed" --no-prop-checkpoint "$runs/s${seed}_no_prop")
               done
               run "table_seeds_$backend" 400 eval.py --json --backend "$backend" --batch 2 \
                 --segments 6 "${ckpts[@]}" --out "$out/table_seeds"
-              tar czf "$out/seeds.tgz" -C "$out" --exclude "runs/*/checkpoints" \
-                table_seeds runs log.txt ;;
+              tar czf "$out/seeds.tgz" --exclude "*/checkpoints" -C "$out" table_seeds log.txt \
+                -C "$runs" . ;;
+  variants)   ckpts=(); runs=${RUNS:-$out/runs}   # the seeds job's policies, other set-ups
+              for seed in ${SEEDS:-0 1 2}; do
+                ckpts+=(--checkpoint "$runs/s$seed" --no-prop-checkpoint "$runs/s${seed}_no_prop")
+              done
+              evaluate=(eval.py --json --backend "$backend" --batch 2 --segments 6)
+              run table_no_nuisance 300 "${evaluate[@]}" "${ckpts[@]}" --no-nuisance \
+                --out "$out/table_no_nuisance"
+              run table_surface 300 "${evaluate[@]}" --flexflip surface --out "$out/table_surface"
+              for scale in 0.5 2; do
+                run "table_nuisance_x$scale" 300 "${evaluate[@]}" "${ckpts[@]}" \
+                  --nuisance-scale "$scale" --out "$out/table_nuisance_x$scale"
+              done
+              tar czf "$out/variants.tgz" -C "$out" log.txt table_no_nuisance table_surface \
+                table_nuisance_x0.5 table_nuisance_x2 ;;
   *) echo "== unknown job $job" >> "$log" ;;
   esac
 done

@@ -3,6 +3,7 @@ lanes, and the benchmarks' flags."""
 
 import csv
 import json
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -274,6 +275,27 @@ def test_ranking_summary_counts_the_paper_order_per_table_and_on_the_mean(tmp_pa
     (tmp_path / "bad.csv").write_text("scenario,paper\nbook,printer\n")
     with pytest.raises(ValueError, match="tilt"):
         read_csv(tmp_path / "bad.csv")
+
+
+def test_tables_are_read_beside_the_papers_table_iii(tmp_path):
+    """The robot's Table III: the paper's ranking holds on its 27 scenes, its scenario means are
+    the paper's (book Flipbot 84.9%), a summary of the book scenes counts it beside the
+    simulated tables, and a written table shows the robot's rates under the simulated ones."""
+    from flipbot_jax.evaluation.robot_table import ROBOT_SR
+    from flipbot_jax.evaluation.table import ranking_summary, write_all
+
+    assert len(ROBOT_SR) == 81
+    rows = [dict(scenario=s, paper=p, tilt=t, method=m, physics="c", sr=0.5, sr_low=0.4,
+                 sr_high=0.6, pph=150.0, attempts=10, run=k if m != "flexflip" else "")
+            for (s, p, t, m) in ROBOT_SR if s == "book" for k in (0, 1)]
+    rows = list({(r["paper"], r["tilt"], r["method"], r["run"]): r for r in rows}.values())
+    paths = write_all(rows, tmp_path)
+    robot = ranking_summary([[r for r in rows if r["run"] in ("", 0)]])["robot"]
+    assert robot["order_holds"] == 9 and robot["order_fails"] == []
+    assert abs(robot["scenario_means"]["book"]["flipbot"] - 84.888) < 0.01
+    text = (tmp_path / "table.md").read_text()
+    assert "## The robot" in text and "| 0 | Flipbot | 94% | 96% | 82% |" in text
+    assert Path(paths["chart"]).stat().st_size > 0
 
 
 def test_zero_shot_gap_is_the_largest_printer_gap_at_one_tilt():

@@ -7,6 +7,8 @@ import json
 import statistics
 from pathlib import Path
 
+from flipbot_jax.evaluation.robot_table import ROBOT_SR, robot_rows
+
 ROW_FIELDS = ("scenario", "paper", "tilt", "method", "physics", "sr", "sr_low", "sr_high", "pph",
               "attempts", "run", "sr_std")
 # a table written before runs were numbered lacks them; sr_std: the spread over runs of a mean
@@ -17,7 +19,7 @@ METHOD_LABEL = {"flexflip": "Flex&Flip", "flexflip_surface": "Flex&Flip (surface
                 "flipbot_no_prop": "w/o prop", "flipbot": "Flipbot",
                 "exported": "exported", "fixed": "fixed action"}
 PHYSICS_LABEL = {"c": "C MuJoCo (float64)", "jax": "MJX, JAX pipeline (float32)",
-                 "warp": "MuJoCo Warp (float32)"}
+                 "warp": "MuJoCo Warp (float32)", "robot": "the real robot"}
 
 
 def _order(values, reference):
@@ -45,7 +47,7 @@ def markdown(rows: list[dict], interval: str = "95% interval") -> str:
     out = []
     for ph in physics:
         out += [f"Physics: {PHYSICS_LABEL.get(ph, ph)}. Cells: success rate "
-                f"[{interval}] / PPH.", "",
+                + ("(the paper's Table III)." if ph == "robot" else f"[{interval}] / PPH."), "",
                 "| tilt | method | " + " | ".join(f"{s} {p}" for s, p in cols) + " |",
                 "|---|---|" + "---|" * len(cols)]
         for t in tilts:
@@ -53,16 +55,17 @@ def markdown(rows: list[dict], interval: str = "95% interval") -> str:
                 cells = []
                 for s, p in cols:
                     r = cell.get((s, p, t, m, ph))
-                    cells.append("" if r is None else
-                                 f"{100 * r['sr']:.0f}% [{100 * r['sr_low']:.0f}, "
+                    cells.append("" if r is None else f"{100 * r['sr']:.0f}%" if ph == "robot"
+                                 else f"{100 * r['sr']:.0f}% [{100 * r['sr_low']:.0f}, "
                                  f"{100 * r['sr_high']:.0f}] / {r['pph']:.0f}")
                 out.append(f"| {t:g} | {METHOD_LABEL.get(m, m)} | " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)
 
 
-def bar_chart(rows: list[dict], path: Path) -> None:
-    """Success rate per scene, one panel per scenario, one bar per method, 95% CI as errors."""
+def bar_chart(rows: list[dict], path: Path, interval: str = "95% interval") -> None:
+    """Success rate per scene, one panel per scenario, one bar per method, `interval` as
+    errors; the robot's success rate (the paper's Table III) as a black mark on its bar."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -90,13 +93,18 @@ def bar_chart(rows: list[dict], path: Path) -> None:
             ax.bar(x + (j - (len(methods) - 1) / 2) * width, 100 * sr, width,
                    yerr=100 * np.vstack([sr - lo, hi - sr]), capsize=2, color=f"C{j}",
                    label=METHOD_LABEL.get(m, m))
+            robot = np.array([ROBOT_SR.get((s, p, t, m), np.nan) for p, t in groups])
+            if np.isfinite(robot).any():
+                ax.plot(x + (j - (len(methods) - 1) / 2) * width, 100 * robot, "k_",
+                        markersize=11, markeredgewidth=2.5, label="the robot (Table III)")
         ax.set_xticks(x, [f"{p} {t:g}°" for p, t in groups], fontsize=8)
         ax.set_ylabel(f"{s}: SR (%)")
         ax.set_ylim(0, 105)
         ax.grid(axis="y", alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=8, ncol=len(methods), loc="upper right")
-    fig.suptitle("Simulated experiment table (95% Wilson intervals)", x=0.02, ha="left")
+    labels, handles = zip(*dict(zip(labels, handles)).items())   # the robot's mark once
+    fig.legend(handles, labels, fontsize=8, ncol=len(labels), loc="upper right")
+    fig.suptitle(f"Simulated experiment table (bars: {interval})", x=0.02, ha="left")
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -138,7 +146,8 @@ def ranking_summary(tables: list[list[dict]]) -> dict:
     """How a set of tables (one per training seed, say) ranks the three methods: on each
     table and on the per-scene mean over them, the scenes where Flipbot >= w/o prop >=
     Flex&Flip, each pair's count, the mean SR (%) per scenario and method, and Flipbot's
-    largest book gap from printer paper to an unseen paper (points)."""
+    largest book gap from printer paper to an unseen paper (points); key `robot`, the same of
+    the paper's Table III over the same scenes."""
     def sr_by_scene(rows):
         return {(r["scenario"], r["paper"], r["tilt"], r["method"]): 100 * r["sr"] for r in rows}
 
@@ -163,7 +172,11 @@ def ranking_summary(tables: list[list[dict]]) -> dict:
                     largest_book_zero_shot_gap=largest_zero_shot_gap(book_sr),
                     order_fails=[list(s) for s in scenes if not holds[s]])
 
-    return dict(scenes=len(scenes), per_table=[summary(t) for t in by_table], mean=summary(mean))
+    robot = {k: 100 * v for k, v in ROBOT_SR.items()}
+    out = dict(scenes=len(scenes), per_table=[summary(t) for t in by_table], mean=summary(mean))
+    if all(s + (m,) in robot for s in scenes for m in PAPER_ORDER):
+        out["robot"] = summary(robot)   # the same counts on the paper's Table III
+    return out
 
 
 def mean_over_runs(tables: list[list[dict]]) -> list[dict]:
@@ -195,8 +208,12 @@ def write_table(rows: list[dict], out: Path, title: str = "Simulated experiment 
     out.mkdir(parents=True, exist_ok=True)
     paths = dict(csv=out / "table.csv", markdown=out / "table.md", chart=out / "table.png")
     write_csv(rows, paths["csv"])
-    paths["markdown"].write_text(f"# {title}\n\n" + markdown(rows, interval))
-    bar_chart(rows, paths["chart"])
+    robot = [r for r in robot_rows() if (r["scenario"], r["paper"], r["tilt"]) in
+             {(q["scenario"], q["paper"], float(q["tilt"])) for q in rows}]
+    paths["markdown"].write_text(
+        f"# {title}\n\n" + markdown(rows, interval)
+        + ("\n## The robot, the same scenes\n\n" + markdown(robot) if robot else ""))
+    bar_chart(rows, paths["chart"], interval)
     return {k: str(v) for k, v in paths.items()}
 
 

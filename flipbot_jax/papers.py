@@ -75,14 +75,49 @@ RELATIVE_STD = {
 }
 
 
+CALIBRATION_FORMAT = "flipbot_jax.paper_calibration/1"
+
+
+def check_calibration(block, paper: dict) -> None:
+    """The optional `calibration` block of a paper JSON (`python -m flipbot_jax.calibrate
+    fit` writes it): its format, and for each property it lists a value equal to the paper's,
+    a 95% interval around it (or null where the swipe did not determine it) and its source. It
+    records where the values came from; the physics reads the paper's fields only."""
+    if not isinstance(block, dict) or block.get("format") != CALIBRATION_FORMAT:
+        raise ValueError(f"paper field 'calibration' must be an object with format "
+                         f"{CALIBRATION_FORMAT!r}, got "
+                         f"{block.get('format') if isinstance(block, dict) else block!r}")
+    props = block.get("properties")
+    if not isinstance(props, dict):
+        raise ValueError("paper field 'calibration' lacks its 'properties' object")
+    for name, entry in props.items():
+        where = f"paper calibration of '{name}'"
+        if name not in PAPER_FIELDS[1:]:
+            raise ValueError(f"{where}: not a paper property")
+        if not isinstance(entry, dict) or "value" not in entry or "source" not in entry:
+            raise ValueError(f"{where} needs 'value', 'interval_95' and 'source'")
+        if entry["value"] != paper.get(name):
+            raise ValueError(f"{where}: value {entry['value']!r} is not the paper's "
+                             f"{paper.get(name)!r}")
+        iv = entry.get("interval_95")
+        if iv is not None and not (isinstance(iv, list) and len(iv) == 2 and all(
+                isinstance(v, (int, float)) and math.isfinite(v) for v in iv)
+                and iv[0] <= entry["value"] <= iv[1]):
+            raise ValueError(f"{where}: interval_95 must be null or [low, high] around the "
+                             f"value, got {iv!r}")
+
+
 def paper_from_dict(data: dict) -> Paper:
-    """Build a Paper from a dict with exactly the fields of PAPER_FIELDS."""
+    """Build a Paper from a dict with the fields of PAPER_FIELDS and, optionally, the
+    `calibration` block of a fitted paper (check_calibration)."""
     if not isinstance(data, dict):
         raise ValueError(f"paper must be a JSON object, got {type(data).__name__}")
     missing = [f for f in PAPER_FIELDS if f not in data]
     if missing:
         raise ValueError(f"paper is missing field(s): {', '.join(missing)}")
-    extra = sorted(set(data) - set(PAPER_FIELDS))
+    if "calibration" in data:
+        check_calibration(data["calibration"], data)
+    extra = sorted(set(data) - set(PAPER_FIELDS) - {"calibration"})
     if extra:
         raise ValueError(f"paper has unknown field(s): {', '.join(extra)}")
     return Paper(**{f: data[f] for f in PAPER_FIELDS})

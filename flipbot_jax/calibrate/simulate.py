@@ -1,7 +1,4 @@
-"""Calibration from swipe logs: simulated logs of any paper, in the robot's log format.
-
-    python -m flipbot_jax.calibrate simulate PAPER --scenario book --tilt 0 --swipes 20 \\
-        --seed 0 --out LOGS
+"""Simulated swipe logs of any paper, in the robot's log format.
 
 `simulate` swipes a stack of PAPER (a Table II name or a paper JSON) on C MuJoCo with the real
 set-up's nuisance (`env/nuisance.py`: each sheet's variation, the camera's noise and bias, the
@@ -14,8 +11,6 @@ surface the depth crop gave. The robot's log holds its own timeline (the authors
 
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -78,29 +73,3 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
                        dict(t_s=t, x_m=touch[:, 0], z_m=touch[:, 1]),
                        t, np.asarray(results.ft_series[i], np.float64))
     return path
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m flipbot_jax.calibrate",
-                                 description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="command", required=True)
-    sim = sub.add_parser("simulate", help="simulated swipe logs of a paper")
-    sim.add_argument("paper", help="a Table II paper's name or a paper JSON file")
-    sim.add_argument("--scenario", default="book")
-    sim.add_argument("--tilt", type=float, default=0.0)
-    sim.add_argument("--swipes", type=int, default=20)
-    sim.add_argument("--seed", type=int, default=0)
-    sim.add_argument("--out", required=True, help="folder for swipes.jsonl")
-    args = ap.parse_args(argv)
-    try:
-        path = simulate(args.paper, args.scenario, args.tilt, args.swipes, args.seed,
-                        Path(args.out))
-    except ValueError as err:
-        print(f"calibrate: error: {err}", file=sys.stderr)
-        return 2
-    print(f"wrote {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,5 @@
+import sys
+
+from flipbot_jax.calibrate.cli import main
+
+sys.exit(main())

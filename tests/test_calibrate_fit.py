@@ -1,0 +1,126 @@
+"""calibrate fit: bad logs refused before any replay, a short fit that writes a paper every
+entry point accepts, and the paper format's calibration block."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flipbot_jax import calibrate
+from flipbot_jax.calibrate.fit import MIN_SWIPES
+from flipbot_jax.export.swipe_log import FORMAT
+from flipbot_jax.papers import CALIBRATION_FORMAT, load_paper, paper_from_dict
+from flipbot_jax.physics.motion import MotionConfig
+
+pytestmark = pytest.mark.xdist_group("c_physics")
+sysid = pytest.importorskip("mujoco.sysid", reason="calibrate fit needs the [sysid] extra")
+
+
+def _log(path, swipes, paper="mine", fz=-0.3, commanded=None):
+    """A log of `swipes` swipes with the simulator's own swipe parameters."""
+    mo = MotionConfig()
+    header = dict(format=FORMAT, units=dict(force="N", torque="N*m", length="m", time="s",
+                                            angle="deg"), ft_frame="sensor", ft_rate_hz=100.0,
+                  paper=paper)
+    lines = [json.dumps(header)]
+    for i in range(swipes):
+        lines.append(json.dumps(dict(
+            swipe=i, scenario="book", tilt_deg=0.0, page=i, surface_m=0.01,
+            commanded=commanded or dict(tolerance_m=mo.tolerance_m, press_m=mo.swipe_press_m,
+                                        rub_m=mo.rub_m),
+            ft=dict(t_s=[0.1, 0.2], values=[[0.1, 0, fz, 0, 0, 0]] * 2))))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    """Six simulated swipes of plastic, one short fit from coated paper."""
+    tmp = tmp_path_factory.mktemp("fit")
+    logs = calibrate.simulate("plastic", "book", 0.0, 6, 0, tmp / "logs")
+    out = tmp / "mine.json"
+    assert calibrate.main(["fit", str(logs), "--out", str(out), "--start", "coated",
+                           "--max-iters", "4"]) == 0
+    return out
+
+
+def test_fit_writes_a_paper_that_loads_with_its_calibration_and_report(fitted):
+    paper = load_paper(str(fitted))
+    data = json.loads(fitted.read_text())
+    cal = data["calibration"]
+    assert cal["format"] == CALIBRATION_FORMAT and cal["swipes"] >= MIN_SWIPES
+    assert set(cal["properties"]) == {"static_friction", "kinetic_friction",
+                                      "youngs_modulus_gpa", "thickness_mm", "density_gsm"}
+    for name, entry in cal["properties"].items():
+        assert entry["value"] == getattr(paper, name)
+        assert entry["interval_95"] is None or entry["interval_95"][0] <= entry["value"] <= \
+            entry["interval_95"][1]
+        assert entry["source"].startswith("fit")   # every property is fitted by default
+        if name not in ("static_friction", "kinetic_friction"):
+            assert entry["interval_95"] is None and "not determined" in entry["source"]
+    report = json.loads((fitted.parent / "mine.report.json").read_text())
+    assert report["start"] == "coated" and len(report["measured"]) == report["swipes"]
+    assert np.isfinite(report["residual_rms_sigma"])
+    for ext in ("png", "html"):
+        assert (fitted.parent / f"mine.report.{ext}").stat().st_size > 0
+    assert not list(fitted.parent.glob(".tmp-*"))
+    # the fit moved from its start towards the logged paper's F/T
+    start = report["starts"]["coated"]
+    assert start["residual_rms_sigma"] == report["residual_rms_sigma"] < start["initial_rms_sigma"]
+
+
+@pytest.mark.parametrize("case, message", [
+    ("few", f"fit needs at least {MIN_SWIPES}"),
+    ("papers", "one paper only"),
+    ("no_contact", f"fit needs at least {MIN_SWIPES}"),
+    ("parameters", "not the simulator's"),
+    ("nan", "finite"),
+])
+def test_logs_a_fit_cannot_use_are_refused_and_nothing_is_written(tmp_path, capsys, case,
+                                                                     message):
+    a = tmp_path / "a.jsonl"
+    if case == "few":
+        logs = [_log(a, MIN_SWIPES - 1)]
+    elif case == "papers":
+        logs = [_log(a, MIN_SWIPES), _log(tmp_path / "b.jsonl", MIN_SWIPES, paper="other")]
+    elif case == "no_contact":
+        logs = [_log(a, MIN_SWIPES + 2, fz=0.0)]
+    elif case == "parameters":
+        logs = [_log(a, MIN_SWIPES, commanded=dict(press_m=0.5))]
+    else:
+        logs = [_log(a, MIN_SWIPES)]
+        a.write_text(a.read_text().replace("0.1, 0, -0.3", "NaN, 0, -0.3", 1))
+    out = tmp_path / "mine.json"
+    assert calibrate.main(["fit", *map(str, logs), "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in logs)
+
+
+def test_fit_arguments_are_checked(tmp_path, capsys):
+    log = _log(tmp_path / "a.jsonl", MIN_SWIPES)
+    assert calibrate.main(["fit", str(log), "--out", str(tmp_path / "o.json"),
+                           "--properties", "colour"]) == 2
+    assert "properties must be among" in capsys.readouterr().err
+    (tmp_path / "o.json").write_text("{}")
+    assert calibrate.main(["fit", str(log), "--out", str(tmp_path / "o.json")]) == 2
+    assert "never overwritten" in capsys.readouterr().err
+
+
+def test_paper_calibration_block_is_checked():
+    base = dict(name="p", static_friction=0.4, kinetic_friction=0.3, youngs_modulus_gpa=3.0,
+                density_gsm=100.0, thickness_mm=0.1)
+    good = dict(format=CALIBRATION_FORMAT, properties=dict(
+        static_friction=dict(value=0.4, interval_95=[0.38, 0.42], source="fit"),
+        thickness_mm=dict(value=0.1, interval_95=None, source="start paper")))
+    assert paper_from_dict(base | dict(calibration=good)).static_friction == 0.4
+    for block, message in (
+            (dict(good, format="other/9"), "format"),
+            (dict(good, properties=dict(colour=dict(value=1, source="x"))), "not a paper property"),
+            (dict(good, properties=dict(static_friction=dict(value=0.5, interval_95=None,
+                                                            source="fit"))), "not the paper's"),
+            (dict(good, properties=dict(static_friction=dict(value=0.4, interval_95=[0.5, 0.6],
+                                                            source="fit"))), "interval_95")):
+        with pytest.raises(ValueError, match=message):
+            paper_from_dict(base | dict(calibration=block))
+    with pytest.raises(ValueError, match="unknown field"):
+        paper_from_dict(base | dict(colour="red"))

@@ -16,7 +16,7 @@ friction: plastic fitted from printer paper gave 0.435 for 0.334), but one press
 not determine them: fits of different logs of one paper scatter by factors while J^T J gives
 them intervals of a few percent. So only the friction (IDENTIFIED) carries an interval; the
 others keep their fitted values, which with it reproduce the logged F/T, and say they are not
-determined. Even the friction's J^T J interval is too narrow (it covered the truth in 1 of 9
+determined. Even the friction's J^T J interval is too narrow (it covered the truth in 5 of 9
 fits of bench/calibration_coverage.py): the pooled variance treats the unmodelled sheet-to-
 sheet variation as independent noise. A second press depth at the same spot (the fz step between two known depths, free
 of the offset) is the probe that would bear on stiffness; it is not recorded yet.
@@ -53,8 +53,8 @@ PRESS_OFFSET_STEP_M = 5e-5
 MIN_SWIPES = 5                    # swipes in contact needed for a fit
 CONTACT_SIGMAS = 10.0             # |fz| below this many noise sigmas: no contact, left out
 # what one press depth determines (bench/calibration_coverage.py, 3 papers x 3 seeds): the
-# static friction, within 6.4% on 7 of 9 fits (a grippy paper's 17% and 29% low on the other
-# two); Young's modulus, thickness and grammage scattered by factors between sets of logs of
+# static friction, within 6.7% on 6 of 9 fits (a grippy paper's 9-21% low on the other
+# three); Young's modulus, thickness and grammage scattered by factors between sets of logs of
 # one paper, their J^T J intervals notwithstanding
 IDENTIFIED = ("friction_scale",)
 DETERMINED_WITHIN = 0.25          # and then only if its 95% half-width is below this fraction

@@ -1,14 +1,18 @@
 """Does `calibrate fit` recover papers it has never seen, within its own intervals?
 
     python bench/calibration_coverage.py --seeds 0 1 2 --swipes 20 --json
+    python bench/calibration_coverage.py --swipes 10 --probe-press 1.0 --json
 
 Three papers that are not in Table II, chosen before any fit (examples/papers/*.json: thin and
 slippery, thick and grippy, stiff card), each simulated on a book at 0 deg with the real
 set-up's nuisance (`calibrate simulate`, one stack and set-up per seed), then fitted from
-Table II's papers. Prints one JSON object: per paper and seed the fitted value, the 95%
-half-width J^T J gives (`sysid.calculate_intervals`), the truth of each property, whether that
-interval covers the truth and whether the fit calls the property determined, the residual and
-the time; and per property the coverage over every fit.
+Table II's papers. Prints one JSON object: per paper and seed the fitted value, its 95%
+interval (as the fitted paper states it: the friction's from the residual's profile, the
+thickness's from the surfaces over the pages; the others' from J^T J,
+`sysid.calculate_intervals`, which the fit reports but does not state),
+the truth of each property, whether that interval covers the truth and whether the fit calls
+the property determined, the residual and the time; and per property the coverage over every
+fit.
 """
 
 from __future__ import annotations
@@ -35,6 +39,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--swipes", type=int, default=20)
     ap.add_argument("--papers", nargs="+", default=[str(p) for p in PAPERS])
+    ap.add_argument("--probe-press", type=float, default=None, metavar="MM",
+                    help="each swipe followed by a second press this many mm deeper (then "
+                    "--swipes counts spots, the log holds twice as many presses)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     fits = []
@@ -42,8 +49,9 @@ def main(argv=None) -> int:
         for path in args.papers:
             truth = load_paper(path)
             for seed in args.seeds:
-                logs = calibrate.simulate(path, "book", 0.0, args.swipes, seed,
-                                          Path(tmp) / f"{truth.name}_{seed}")
+                logs = calibrate.simulate(
+                    path, "book", 0.0, args.swipes, seed, Path(tmp) / f"{truth.name}_{seed}",
+                    probe_press_m=None if args.probe_press is None else args.probe_press * 1e-3)
                 got = calibrate.fit([logs])
                 props = got["calibration"]["properties"]
                 rep = got["report"]
@@ -51,17 +59,24 @@ def main(argv=None) -> int:
                            start=rep["start"], residual_rms_sigma=rep["residual_rms_sigma"],
                            properties={})
                 for name, entry in props.items():
-                    # the raw J^T J interval of every fitted property, whether or not the fit
-                    # calls the property determined (entry["interval_95"])
+                    # the friction's interval is the calibration block's (the residual's
+                    # profile); for the other properties the raw J^T J interval, which the
+                    # fit reports but does not put in the paper
                     key = "friction_scale" if name.endswith("_friction") else name
-                    scale = entry["value"] / rep["values"][key] if rep["values"][key] else 1.0
-                    half = rep["half_width_95"][key] * scale
                     true = getattr(truth, name)
+                    if entry["interval_95"] is not None:
+                        low, high = entry["interval_95"]
+                    else:   # J^T J's half-width, of the friction scale for the frictions
+                        half = rep["half_width_95_jtj"][key] * (
+                            entry["value"] / rep["values"][key] if key == "friction_scale"
+                            else 1.0)
+                        low, high = entry["value"] - half, entry["value"] + half
                     row["properties"][name] = dict(
-                        value=entry["value"], half_width_95=half, truth=true,
-                        determined=entry["interval_95"] is not None,
-                        covered=None if not math.isfinite(half) else
-                        bool(abs(entry["value"] - true) <= half),
+                        value=entry["value"], interval_95=[low, high], truth=true,
+                        source=entry["source"], determined=entry["interval_95"] is not None
+                        and "not determined" not in entry["source"],
+                        covered=None if not math.isfinite(high - low) else
+                        bool(low <= true <= high),
                         error_rel=entry["value"] / true - 1)
                 fits.append(row)
                 print(f"{truth.name} seed {seed}: " + ", ".join(
@@ -72,8 +87,9 @@ def main(argv=None) -> int:
     for name in fits[0]["properties"]:
         judged = [f["properties"][name]["covered"] for f in fits
                   if f["properties"][name]["covered"] is not None]
-        coverage[name] = dict(fits=len(fits), with_interval=len(judged), covered=sum(judged))
-    out = dict(fits=fits, coverage=coverage,
+        coverage[name] = dict(fits=len(fits), with_interval=len(judged), covered=sum(judged),
+                              determined=sum(f["properties"][name]["determined"] for f in fits))
+    out = dict(swipes=args.swipes, probe_press_mm=args.probe_press, fits=fits, coverage=coverage,
                max_seconds=max(f["seconds"] for f in fits))
     print(json.dumps(out, indent=None if args.json else 1))
     return 0

@@ -8,9 +8,14 @@ page numbers by OCR in the paper). `SimulatedRobot` implements them with the sim
 MuJoCo); only NumPy and the exported module are needed by the loop itself. With `--log
 PATH` every swipe is appended to a swipe log (the export's `swipe_log.py`: the F/T it read,
 the swipe's parameters, the surface the depth gave), the robot's data for calibration.
+With `--probe-press MM` as well, each swipe is followed by `Robot.press_again(MM / 1000)`: a
+second press at the swipe's spot, MM deeper, planned from the same look (the depth camera is
+not read again), logged beside the swipe with one `spot`. The step in fz between the two
+presses does not depend on the camera's depth error; `calibrate fit` gives the pair one press
+offset. The policy does not read the second press.
 
     python examples/robot_loop.py EXPORT_DIR [--attempts 20] [--paper printer] [--tilt 0]
-                                             [--log swipes.jsonl]
+                                             [--log swipes.jsonl [--probe-press 1.0]]
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ class SimulatedRobot:
         self.jax = jax
         noise = SceneDistribution(tilt_jitter_deg=0.0, property_noise=0.0)
         env = PaperStackEnv(EnvConfig(scenes=noise))
+        self.physics, self._again = env.physics, {}
         self.reset_to, self.step, _ = jitted_reset_and_step(env)
         self.grid, self.noise = env.cfg.grid, noise
         self.motion, self.camera = env.cfg.sim.motion, env.cfg.sim.camera
@@ -67,24 +73,59 @@ class SimulatedRobot:
                               ft_noise_std=self.noise.nuisance.ft_noise_std,
                               depth_noise_std_m=self.noise.nuisance.depth_precision_m)
         self.key, key = self.jax.random.split(self.key)
+        self._scene = scene
         self._state = self.reset_to(stack_scenes([scene]), key)
         return np.asarray(self._state.swipe.obs.depth[0])
 
     def swipe(self) -> np.ndarray:
         return np.asarray(self._state.swipe.obs.ft[0])
 
-    def swipe_record(self) -> dict:
-        """What the last swipe logs: its parameters, the surface its depth gave, the F/T (the
-        simulator reports one reading, the mean of the hold's last 30 ms)."""
+    def _surface(self) -> float:
         from flipbot_jax.physics import camera
 
-        mo, cam = self.motion, self.camera
-        depth = np.asarray(self._state.swipe.obs.depth[0])
+        return float(camera.surface_estimate(np.asarray(self._state.swipe.obs.depth[0]),
+                                             self.camera))
+
+    def press_again(self, extra_press_m: float) -> np.ndarray:
+        """The F/T reading of a second press at the last swipe's spot, `extra_press_m` deeper,
+        planned from the swipe's look (its surface), from the stack as the swipe found it."""
+        jax, mo = self.jax, self.motion
+        if extra_press_m not in self._again:
+            import jax.numpy as jnp
+
+            from flipbot_jax.env.scenes import canonical
+            from flipbot_jax.env.swipe import press_again
+            from flipbot_jax.physics import motion
+
+            physics = self.physics
+
+            def again(scene, surface, key):
+                scene = canonical(scene)
+                touch, _ = motion.swipe_controls(jnp.asarray(surface, physics.float_dtype),
+                                                 physics.cfg.geometry.pad_radius_m,
+                                                 jnp.zeros(2), mo, jnp)
+                series, _ = press_again(physics, physics.scene_model(scene), scene,
+                                        motion.deeper_touch(touch, extra_press_m, mo, jnp), key)
+                start, stop = mo.ft_window()
+                return series[start:stop].mean(axis=0)
+
+            self._again[extra_press_m] = jax.jit(again)
+        self.key, key = jax.random.split(self.key)
+        self._pressed = (extra_press_m, np.asarray(self._again[extra_press_m](
+            self._scene, self._surface(), key)))
+        return self._pressed[1]
+
+    def swipe_record(self, second_press: bool = False) -> dict:
+        """What the last swipe (or its second press) logs: its parameters, the surface its
+        depth gave, the F/T (the simulator reports one reading, the mean of the hold's last
+        30 ms)."""
+        mo = self.motion
+        extra, ft = self._pressed if second_press else (0.0, self.swipe())
         return dict(scenario="book", tilt_deg=self.tilt, page=self.page,
-                    surface_m=float(camera.surface_estimate(depth, cam)),
-                    commanded=dict(tolerance_m=mo.tolerance_m, press_m=mo.swipe_press_m,
+                    surface_m=self._surface(),
+                    commanded=dict(tolerance_m=mo.tolerance_m, press_m=mo.swipe_press_m + extra,
                                    rub_m=mo.rub_m),
-                    ft_t_s=[mo.swipe_steps * 1e-3], ft_values=[self.swipe().tolist()])
+                    ft_t_s=[mo.swipe_steps * 1e-3], ft_values=[np.asarray(ft).tolist()])
 
     def execute(self, action) -> int:
         values = np.array([[action.x_mm, action.z_mm, action.theta_deg, float(action.close)]])
@@ -101,7 +142,14 @@ def main(argv=None) -> int:
     ap.add_argument("--paper", default="printer")
     ap.add_argument("--tilt", type=float, default=0.0)
     ap.add_argument("--log", default=None, help="append every swipe to this new swipe log")
+    ap.add_argument("--probe-press", type=float, default=None, metavar="MM",
+                    help="with --log: after each swipe, a second press at its spot this many "
+                    "mm deeper, logged beside it")
     args = ap.parse_args(argv)
+    if args.probe_press is not None and not args.log:
+        ap.error("--probe-press records into the swipe log: give --log too")
+    if args.probe_press is not None and not 0 < args.probe_press <= 3.0:
+        ap.error(f"--probe-press must be in (0, 3] mm, got {args.probe_press}")
     policy = load_policy(Path(args.export_dir))
     robot = SimulatedRobot(args.paper, args.tilt)
     log = None
@@ -112,8 +160,12 @@ def main(argv=None) -> int:
     for i in range(args.attempts):
         depth = robot.depth_crop()          # 1. look
         ft = robot.swipe()                  # 2. swipe and sense
-        if log is not None:
+        if log is not None and args.probe_press is None:
             log.record(**robot.swipe_record())
+        elif log is not None:             # 2b. press again, deeper, at the same spot
+            robot.press_again(args.probe_press * 1e-3)
+            log.record(**robot.swipe_record(), spot=i)
+            log.record(**robot.swipe_record(second_press=True), spot=i)
         action = policy.act(depth, ft)      # 3. decide (raises on bad readings)
         moved = robot.execute(action)       # 4. act, flip, check
         successes += moved == 1

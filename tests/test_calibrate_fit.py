@@ -55,8 +55,11 @@ def test_fit_writes_a_paper_that_loads_with_its_calibration_and_report(fitted):
         assert entry["value"] == getattr(paper, name)
         assert entry["interval_95"] is None or entry["interval_95"][0] <= entry["value"] <= \
             entry["interval_95"][1]
+        if name == "thickness_mm" and entry["source"].startswith("measured"):
+            assert entry["interval_95"] is not None   # from the surfaces over the pages
+            continue
         assert entry["source"].startswith("fit")   # every property is fitted by default
-        if name not in ("static_friction", "kinetic_friction"):
+        if name != "static_friction":
             assert entry["interval_95"] is None and "not determined" in entry["source"]
     report = json.loads((fitted.parent / "mine.report.json").read_text())
     assert report["start"] == "coated" and len(report["measured"]) == report["swipes"]
@@ -67,6 +70,61 @@ def test_fit_writes_a_paper_that_loads_with_its_calibration_and_report(fitted):
     # the fit moved from its start towards the logged paper's F/T
     start = report["starts"]["coated"]
     assert start["residual_rms_sigma"] == report["residual_rms_sigma"] < start["initial_rms_sigma"]
+
+
+def test_the_profile_interval_closes_where_the_residual_rises_and_opens_where_it_is_flat():
+    from flipbot_jax.calibrate.fit import profile_interval
+
+    xs = np.array([0.6, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5])
+    bowl = 100.0 * (xs - 1.0) ** 2               # threshold 1: crossings at 0.9 and 1.1
+    value, low, high, open_low, open_high = profile_interval(xs, bowl, 1.0, 1.0, (0.2, 3.0))
+    assert value == 1.0 and low == pytest.approx(0.9) and high == pytest.approx(1.1)
+    assert not open_low and not open_high
+    flat = np.where(xs < 0.9, 100.0 * (0.9 - xs), 0.0)   # flat from 0.9 up: "at least"
+    value, low, high, open_low, open_high = profile_interval(xs, flat, 1.0, 1.0, (0.2, 3.0))
+    assert high == 3.0 and open_high and not open_low and 0.8 < low < 0.9
+    # the optimiser stopped outside the profile's interval: the value moves to its minimum
+    shifted = 100.0 * (xs - 1.2) ** 2
+    value, low, high, *_ = profile_interval(xs, shifted, 1.0, 1.0, (0.2, 3.0))
+    assert low <= value <= high and value == pytest.approx(1.2)
+
+
+def test_the_thickness_is_the_surfaces_slope_over_the_pages():
+    """Two stacks (set-ups with their own depth bias) of 0.1 mm sheets: the slope is found,
+    the biases do not leak into it, its interval covers it; single sheets or a few pages
+    apart tell nothing."""
+    from flipbot_jax.calibrate.fit import Swipes, thickness_from_surfaces
+
+    rng = np.random.default_rng(0)
+    page = np.tile(np.arange(0, 50, 5), 2)
+    stack = np.repeat([0, 1], 10)
+    surface = 0.012 - 1e-4 * page + np.where(stack, 7e-4, -4e-4) + rng.normal(0, 2e-4, 20)
+
+    def swipes(scenario="book", pages=page):
+        n = len(pages)
+        return Swipes(paper="p", scenario=(scenario,) * n, tilt_deg=np.zeros(n), page=pages,
+                      surface_m=surface[:n], touch=np.zeros((n, 1, 3)), ft=np.zeros((n, 2)),
+                      sigma=np.ones(2), left_out=(), spot=np.arange(n), stack=stack[:n])
+
+    got = thickness_from_surfaces(swipes())
+    low, high = got["interval_mm"]
+    assert low < 0.1 < high and high - low < 0.03 and got["value_mm"] == pytest.approx(0.1, 0.1)
+    assert got["dof"] == 20 - 1 - 2 and got["pages"] == (0, 45)
+    assert thickness_from_surfaces(swipes("single")) is None
+    assert thickness_from_surfaces(swipes(pages=page % 5 + page // 25)) is None   # span < 10
+
+
+def test_a_swipe_and_its_second_press_share_one_press_offset(tmp_path):
+    logs = calibrate.simulate("plastic", "book", 0.0, 3, 1, tmp_path / "logs",
+                              probe_press_m=1e-3)
+    got = calibrate.fit([logs], starts=("plastic",), properties=("friction_scale",),
+                        max_iters=1)
+    rep = got["report"]
+    spots = len(rep["press_offsets_m"])   # a swipe without contact is left out alone
+    assert rep["swipes"] + len(rep["left_out"]) == 6 and spots <= 3 < rep["swipes"]
+    assert rep["friction_profile"]["dof"] == 2 * rep["swipes"] - spots - 1
+    low, high = got["calibration"]["properties"]["static_friction"]["interval_95"]
+    assert low <= got["paper"]["static_friction"] <= high
 
 
 @pytest.mark.parametrize("case, message", [

@@ -178,6 +178,15 @@ def test_eval_and_robot_loop_run_the_exported_module(exported, capsys, tmp_path)
     header, swipes = robot_loop.load_swipe_log(out).read_log(log, min_swipes=2)
     assert header["paper"] == "printer" and [s["page"] for s in swipes][0] == 0
     assert swipes[0]["ft"]["values"].shape == (1, 6) and swipes[0]["surface_m"] > 0
+    # the second press: logged beside its swipe, one spot, one surface, 1 mm deeper, harder
+    probed = tmp_path / "probed.jsonl"
+    assert robot_loop.main([str(out), "--attempts", "1", "--log", str(probed),
+                            "--probe-press", "1.0"]) == 0
+    capsys.readouterr()
+    _, (first, second) = robot_loop.load_swipe_log(out).read_log(probed, min_swipes=2)
+    assert first["spot"] == second["spot"] == 0 and first["surface_m"] == second["surface_m"]
+    assert second["commanded"]["press_m"] == pytest.approx(first["commanded"]["press_m"] + 1e-3)
+    assert second["ft"]["values"][0, 2] < first["ft"]["values"][0, 2] < 0
     assert eval_cli.main(["--policy", str(out), "--tilt", "80"]) == 2
 
 

@@ -20,10 +20,12 @@ def test_written_log_reads_back(tmp_path):
     path = tmp_path / "log.jsonl"
     with sl.SwipeLog(path, ft_rate_hz=100.0, paper="mine") as log:
         log.record(**record())
-        log.record(**record(page=5, commanded=dict(t_s=[0, 1], x_m=[0, -0.003], z_m=[0.02, 0.01])))
+        log.record(**record(page=5, commanded=dict(t_s=[0, 1], x_m=[0, -0.003], z_m=[0.02, 0.01])),
+                   spot=7)
     header, swipes = sl.read_log(path, min_swipes=2)
     assert header["format"] == sl.FORMAT and header["paper"] == "mine"
     assert [s["page"] for s in swipes] == [4, 5] and swipes[0]["swipe"] == 0
+    assert "spot" not in swipes[0] and swipes[1]["spot"] == 7
     np.testing.assert_allclose(swipes[0]["ft"]["values"][:, 2], -0.2)
     with pytest.raises(FileExistsError):   # a log is never overwritten
         sl.SwipeLog(path, ft_rate_hz=100.0)
@@ -40,6 +42,8 @@ def test_written_log_reads_back(tmp_path):
     (dict(page=-1), "page"),
     (dict(commanded={}), "commanded"),
     (dict(commanded=dict(t_s=[0, 1], x_m=[0], z_m=[0, 1])), "length"),
+    (dict(spot=-1), "spot"),
+    (dict(spot=1.5), "spot"),
 ])
 def test_bad_readings_are_refused_and_nothing_is_written(tmp_path, change, message):
     path = tmp_path / "log.jsonl"

@@ -24,12 +24,16 @@ def write_fit(result: dict, out: Path) -> dict:
                  json=json.dumps(result["report"], indent=1) + "\n")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = {k: v.with_name(".tmp-" + v.name) for k, v in files.items()}
-    for k in texts:
-        tmp[k].write_text(texts[k])
-    report.chart(result, tmp["png"])
-    tmp["html"].write_text(report.html(result, files["png"].name))
-    for k in files:
-        os.replace(tmp[k], files[k])
+    try:
+        for k in texts:
+            tmp[k].write_text(texts[k])
+        report.chart(result, tmp["png"])
+        tmp["html"].write_text(report.html(result, files["png"].name))
+        for k in files:
+            os.replace(tmp[k], files[k])
+    finally:
+        for path in tmp.values():
+            path.unlink(missing_ok=True)
     return {k: str(v) for k, v in files.items()}
 
 
@@ -47,6 +51,9 @@ def main(argv=None) -> int:
     sim.add_argument("--swipes", type=int, default=20)
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--out", required=True, help="folder for swipes.jsonl")
+    sim.add_argument("--probe-press", type=float, default=None, metavar="MM",
+                     help="after each swipe, a second press at its spot this many mm deeper "
+                     "(one look for both; the log marks the pair with one 'spot')")
     f = sub.add_parser("fit", help="fit a paper to swipe logs (C MuJoCo replay)")
     f.add_argument("logs", nargs="+", help="swipe logs (flipbot_jax.swipe_log/1) of one paper")
     f.add_argument("--out", required=True, help="the fitted paper JSON (its report beside it)")
@@ -63,7 +70,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "simulate":
             path = simulate(args.paper, args.scenario, args.tilt, args.swipes, args.seed,
-                            Path(args.out))
+                            Path(args.out), probe_press_m=None if args.probe_press is None
+                            else args.probe_press * 1e-3)
             print(f"wrote {path}")
             return 0
         out = Path(args.out)

@@ -2,24 +2,28 @@
 
 Each swipe is replayed relative to its own measured surface: the candidate stack settles, its
 depth crop gives the simulated surface, and the logged wrist trajectory is shifted by the
-difference, so the stack's height (and with it the thickness) is never fitted through the
-surface. What is compared is each swipe's F/T over the hold's last `ft_average_steps` readings
+difference, so the stack's height is never fitted through the replayed surface. The
+thickness is measured instead, where the logs span pages of a book or a box: the logged
+surface drops one sheet a page (`thickness_from_surfaces`), and the fit holds it there.
+What is compared is each swipe's F/T over the hold's last `ft_average_steps` readings
 (the phase mean the policy reads), fx and fz in the sensor's frame, whitened by the sensor's
 noise on that mean: the robot's 100 Hz log and the simulator's 1 kHz one give the same mean.
 
 The press depth is not known to better than the depth camera's error (0.25 mm steps, a bias
-per set-up), and a fraction of a millimetre changes fz several-fold, so each swipe gets its
-own press offset (bounded by +-2 mm). That offset takes up the fz level; what is left for the
-paper is mostly the ratio of fx to fz, the friction the finger meets. Young's modulus,
-thickness and grammage are fitted with it (left at the start paper's values they bias the
-friction: plastic fitted from printer paper gave 0.435 for 0.334), but one press depth does
-not determine them: fits of different logs of one paper scatter by factors while J^T J gives
-them intervals of a few percent. So only the friction (IDENTIFIED) carries an interval; the
-others keep their fitted values, which with it reproduce the logged F/T, and say they are not
-determined. Even the friction's J^T J interval is too narrow (it covered the truth in 5 of 9
-fits of bench/calibration_coverage.py): the pooled variance treats the unmodelled sheet-to-
-sheet variation as independent noise. A second press depth at the same spot (the fz step between two known depths, free
-of the offset) is the probe that would bear on stiffness; it is not recorded yet.
+per set-up), and a fraction of a millimetre changes fz several-fold, so each spot gets its own
+press offset (bounded by +-2 mm): a swipe, or a swipe and its second, deeper press planned from
+the same look (the log's `spot`), whose fz step between two known depths is free of the
+offset. That offset takes up the fz level; what is left for the paper is mostly the ratio of
+fx to fz, the friction the finger meets. Young's modulus and grammage (and the thickness
+where it is not measured) are fitted with it (left at the start paper's values they bias the
+friction), but they keep no interval: fits of different logs of one paper scatter by factors
+while J^T J gives them a few percent, with one press depth or two (bench/
+calibration_coverage.py).
+
+The static friction's interval comes from the residual's profile (`friction_profile`), not
+from J^T J: on a grippy paper the finger stops sliding, fx / fz stops growing with the
+friction, and the profile stays flat up to the fit's bound, which a derivative at one point
+does not show. The interval then says "at least", and the friction is marked not determined.
 
 Friction: the model has one coefficient per contact; the fit scales the start paper's static
 and kinetic friction together (their ratio kept), and the finger's friction follows the static
@@ -51,14 +55,14 @@ DEFAULT_STARTS = ("printer", "coated", "plastic")   # Table II's papers
 PRESS_OFFSET_BOUND_M = 0.002
 PRESS_OFFSET_STEP_M = 5e-5
 MIN_SWIPES = 5                    # swipes in contact needed for a fit
+MIN_PAGE_SPAN = 10                # pages between a stack's swipes for the thickness from depth
 CONTACT_SIGMAS = 10.0             # |fz| below this many noise sigmas: no contact, left out
-# what one press depth determines (bench/calibration_coverage.py, 3 papers x 3 seeds): the
-# static friction, within 6.7% on 6 of 9 fits (a grippy paper's 9-21% low on the other
-# three); Young's modulus, thickness and grammage scattered by factors between sets of logs of
-# one paper, their J^T J intervals notwithstanding
-IDENTIFIED = ("friction_scale",)
-DETERMINED_WITHIN = 0.25          # and then only if its 95% half-width is below this fraction
-                                  # of its value
+DETERMINED_WITHIN = 0.25          # the friction is determined where its profile interval is
+                                  # closed and its half-width below this fraction of its value
+# the friction's interval: the residual profiled over these multiples of the fitted friction,
+# the other properties and the press offsets refitted (Levenberg-Marquardt steps) at each one
+PROFILE_SCALES = (0.6, 0.7, 0.8, 0.9, 0.95, 1.05, 1.1, 1.25, 1.5)
+PROFILE_ITERS = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +77,12 @@ class Swipes:
     ft: np.ndarray           # (n, 2) phase means of fx, fz
     sigma: np.ndarray        # (2,) the sensor's noise on those means
     left_out: tuple          # (log, swipe index, why) of each swipe not used
+    spot: np.ndarray         # (n,) each swipe's spot, 0 .. spots - 1: one press offset each
+    stack: np.ndarray        # (n,) each swipe's stack (a log's scenario): one set-up, one height
+
+    @property
+    def spots(self) -> int:
+        return int(self.spot.max()) + 1
 
 
 def _phase_mean(swipe, window_s: float) -> np.ndarray:
@@ -83,7 +93,7 @@ def _phase_mean(swipe, window_s: float) -> np.ndarray:
 
 def _touch(swipe, where: str, sim_cfg) -> np.ndarray:
     """The touch's (T, 3) wrist targets: logged, or rebuilt from the swipe's parameters when
-    they are the simulator's own."""
+    they are the simulator's own (the press depth may be deeper: a second press)."""
     from flipbot_jax.physics import motion
 
     mo = sim_cfg.motion
@@ -95,19 +105,24 @@ def _touch(swipe, where: str, sim_cfg) -> np.ndarray:
                                 f"fit replays the simulator's {mo.swipe_steps}-step touch")
         return np.stack([np.asarray(c["x_m"], float), z, np.zeros_like(z)], axis=-1)
     mine = dict(tolerance_m=mo.tolerance_m, press_m=mo.swipe_press_m, rub_m=mo.rub_m)
-    other = {k: v for k, v in c.items() if k in mine and not math.isclose(v, mine[k])}
-    if other or set(c) - set(mine):
-        raise SwipeLogError(f"{where}: swipe parameters {c} are not the simulator's {mine}: "
-                            "log the commanded trajectory instead")
+    other = {k: v for k, v in c.items() if k in mine and k != "press_m"
+             and not math.isclose(v, mine[k])}
+    press = c.get("press_m", math.nan)
+    if other or set(c) != set(mine) or not (
+            mo.swipe_press_m <= press <= mo.swipe_press_m + motion.MAX_EXTRA_PRESS_M + 1e-12):
+        raise SwipeLogError(f"{where}: swipe parameters {c} are not the simulator's {mine} "
+                            f"(press_m may be up to {motion.MAX_EXTRA_PRESS_M} m deeper): log "
+                            "the commanded trajectory instead")
     touch, _ = motion.swipe_controls(swipe["surface_m"], sim_cfg.geometry.pad_radius_m,
-                                     np.zeros(2), mo)
+                                     np.zeros(2), dataclasses.replace(mo, swipe_press_m=press))
     return np.asarray(touch, float)
 
 
 def load_swipes(paths, sim_cfg, ft_noise_std: float) -> Swipes:
     """Every swipe of the logs, checked; SwipeLogError names what cannot be fitted: a log of
     another paper than the first (a fit is one paper), fewer than MIN_SWIPES swipes in
-    contact, a trajectory the simulator's touch cannot replay."""
+    contact, a trajectory the simulator's touch cannot replay. Swipes of one log that share a
+    `spot` (a swipe and its second press) share one press offset."""
     mo = sim_cfg.motion
     window_s = mo.ft_average_steps * sim_cfg.solver.timestep_s
     rows, left_out, paper = [], [], None
@@ -126,17 +141,51 @@ def load_swipes(paths, sim_cfg, ft_noise_std: float) -> Swipes:
             if abs(ft[1]) < CONTACT_SIGMAS * sigma:
                 left_out.append((str(path), s["swipe"], "no contact (fz within the noise)"))
                 continue
-            rows.append((s, _touch(s, where, sim_cfg), ft, sigma))
+            spot = (str(path), s["spot"]) if s.get("spot") is not None else (str(path), where)
+            rows.append((s, _touch(s, where, sim_cfg), ft, sigma, spot))
     if len(rows) < MIN_SWIPES:
         raise SwipeLogError(f"{len(rows)} swipes in contact in {', '.join(map(str, paths))}; a "
                             f"fit needs at least {MIN_SWIPES}")
     sigma = max(r[3] for r in rows)
-    return Swipes(paper=paper or "fitted", scenario=tuple(r[0]["scenario"] for r in rows),
+    spot_ids, stack_ids = {}, {}
+    spot = np.array([spot_ids.setdefault(r[4], len(spot_ids)) for r in rows])
+    stack = np.array([stack_ids.setdefault((r[4][0], r[0]["scenario"]), len(stack_ids))
+                      for r in rows])
+    return Swipes(spot=spot, stack=stack, paper=paper or "fitted", scenario=tuple(r[0]["scenario"] for r in rows),
                   tilt_deg=np.array([r[0]["tilt_deg"] for r in rows]),
                   page=np.array([r[0]["page"] for r in rows]),
                   surface_m=np.array([r[0]["surface_m"] for r in rows]),
                   touch=np.stack([r[1] for r in rows]), ft=np.stack([r[2] for r in rows]),
                   sigma=np.full(2, sigma), left_out=tuple(left_out))
+
+
+def thickness_from_surfaces(swipes: Swipes) -> dict | None:
+    """The paper's thickness from the logged surfaces: on a book or a box the stack's top
+    drops one sheet a page, so the depth camera's surface against the page index has slope
+    -thickness (least squares, one intercept per stack: each set-up has its own depth bias;
+    95% interval from Student's t). None where the logs cannot tell (single sheets, fewer
+    than MIN_PAGE_SPAN pages apart, too few swipes, a slope that is not a thickness)."""
+    from scipy import stats
+
+    use = np.array([sc != "single" for sc in swipes.scenario])
+    if use.sum() < 4:
+        return None
+    page, surface = swipes.page[use].astype(float), swipes.surface_m[use]
+    stacks = np.unique(swipes.stack[use], return_inverse=True)[1]
+    span = max(np.ptp(page[stacks == k]) for k in range(stacks.max() + 1))
+    dof = len(page) - 1 - (stacks.max() + 1)
+    if span < MIN_PAGE_SPAN or dof < 2:
+        return None
+    a = np.concatenate([page[:, None], np.eye(stacks.max() + 1)[stacks]], axis=1)
+    coef, *_ = np.linalg.lstsq(a, surface, rcond=None)
+    r = surface - a @ coef
+    se = math.sqrt(r @ r / dof * np.linalg.pinv(a.T @ a)[0, 0])
+    value, half = -coef[0] * 1e3, stats.t.ppf(0.975, dof) * se * 1e3
+    if not value > half:
+        return None
+    return dict(value_mm=float(value), interval_mm=(float(value - half), float(value + half)),
+                swipes=int(use.sum()), pages=(int(page.min()), int(page.max())), dof=int(dof),
+                surface_rms_m=float(math.sqrt(r @ r / dof)))
 
 
 class Replay:
@@ -206,18 +255,19 @@ def _bounds(start) -> dict:
 
 def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: int, say) -> dict:
     """One Gauss-Newton fit (sysid.optimize, scipy's trust region) from paper `start`: the
-    fitted properties' values, their 95% half-widths, the press offsets, the residual."""
+    fitted properties' values, their 95% half-widths, the press offsets (one a spot), the
+    residual."""
     from mujoco import sysid
 
     t0 = time.time()
-    n, n_props = len(swipes.page), len(fitted_names)
+    n, n_props, spot = len(swipes.page), len(fitted_names), swipes.spot
     bounds = _bounds(start)
     initial = dict(friction_scale=1.0, youngs_modulus_gpa=start.youngs_modulus_gpa,
                    thickness_mm=start.thickness_mm, density_gsm=start.density_gsm)
     params = sysid.ParameterDict()
     for name in fitted_names:
         params.add(sysid.Parameter(name, initial[name], *bounds[name]))
-    for i in range(n):
+    for i in range(swipes.spots):
         params.add(sysid.Parameter(f"press_offset_{i}", 0.0, -PRESS_OFFSET_BOUND_M,
                                    PRESS_OFFSET_BOUND_M))
 
@@ -228,15 +278,15 @@ def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: in
         return ((ft - swipes.ft) / swipes.sigma).reshape(*ft.shape[:-2], -1)
 
     def residual(x, _params=None):
-        r = whitened(replay([paper(x)], [x[n_props:]])[0])
+        r = whitened(replay([paper(x)], [x[n_props:][spot]])[0])
         say(f"calibrate fit from {start.name}: replay {replay.calls}, rms "
             f"{np.sqrt(np.mean(r ** 2)):.2f} sigma, {time.time() - t0:.0f} s")
         return [r], None, None
 
     def jacobian(x):
         """Forward differences in one batch: one candidate per property, one for every press
-        offset at once (swipe i's F/T depends on its own offset only)."""
-        offsets = x[n_props:]
+        offset at once (swipe i's F/T depends on its own spot's offset only)."""
+        offsets = x[n_props:][spot]
         cands, offs, steps = [paper(x)], [offsets], []
         for j, name in enumerate(fitted_names):
             h = RELATIVE_STEP[name] * x[j]
@@ -256,7 +306,7 @@ def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: in
             jac[:, j] = (r[1 + j] - r[0]) / h
         dz = (r[-1] - r[0]).reshape(n, 2) / h_z[:, None]
         for i in range(n):
-            jac[2 * i:2 * i + 2, n_props + i] = dz[i]
+            jac[2 * i:2 * i + 2, n_props + spot[i]] = dz[i]
         return jac
 
     initial_rms = float(np.sqrt(np.mean(residual(params.as_vector())[0][0] ** 2)))
@@ -271,7 +321,108 @@ def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: in
                                                                half_width[:n_props]))
     return dict(start=start, values=values, widths=widths, bounds=bounds, offsets=x[n_props:],
                 rms=float(np.sqrt(np.mean(r_star[0] ** 2))), initial_rms=initial_rms,
-                fitted=replay([paper(x)], [x[n_props:]])[0], seconds=time.time() - t0)
+                fitted=replay([paper(x)], [x[n_props:][spot]])[0], seconds=time.time() - t0)
+
+
+def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) -> dict:
+    """The friction's 95% interval from the residual's profile: the sum of squares at
+    PROFILE_SCALES x the fitted friction, the other fitted properties and each spot's press
+    offset refitted there (PROFILE_ITERS Levenberg-Marquardt steps from the fit's values),
+    against an F(1, dof) threshold on the pooled variance (dof: the residuals less the fitted
+    properties and offsets). Where the contact's fx / fz stops growing with the friction the
+    profile stays flat and the interval runs to the fit's bound; J^T J, a derivative at one
+    point, does not see that. Where a scanned friction beats the optimiser's end by more than
+    the threshold, the value moves to the profile's minimum (`_profile_minimum`)."""
+    from scipy import stats
+
+    start, values, bounds = best["start"], best["values"], best["bounds"]
+    lo_bound, hi_bound = bounds["friction_scale"]
+    s0 = values["friction_scale"]
+    scales = np.unique(np.clip(s0 * np.asarray(PROFILE_SCALES), lo_bound, hi_bound))
+    scales = scales[~np.isclose(scales, s0)]
+    others = [name for name in fitted_names if name != "friction_scale"]
+    g, n, p, spot, k = len(scales), len(swipes.page), len(others), swipes.spot, swipes.spots
+    low_q = np.array([bounds[name][0] for name in others])
+    high_q = np.array([bounds[name][1] for name in others])
+
+    def residuals(q, z):   # (g, 2n) whitened, at grid point i's properties q[i], offsets z[i]
+        papers = [candidate_paper(start, values | dict(friction_scale=float(sc))
+                                  | dict(zip(others, qi))) for sc, qi in zip(scales, q)]
+        return ((replay(papers, z[:, spot]) - swipes.ft) / swipes.sigma).reshape(g, -1)
+
+    q = np.tile([values[name] for name in others], (g, 1)).reshape(g, p)
+    z = np.tile(best["offsets"], (g, 1))
+    r = residuals(q, z)
+    ss, damping = (r ** 2).sum(1), np.full(g, 1e-2)
+    for it in range(PROFILE_ITERS):
+        hq = q * np.array([RELATIVE_STEP[name] for name in others])
+        hq = np.where(q + hq > high_q, -hq, hq)
+        hz = np.where(z + PRESS_OFFSET_STEP_M > PRESS_OFFSET_BOUND_M, -PRESS_OFFSET_STEP_M,
+                      PRESS_OFFSET_STEP_M)
+        moved = [residuals(q + hq * (np.arange(p) == j), z) for j in range(p)]
+        moved.append(residuals(q, z + hz))
+        new_q, new_z = q.copy(), z.copy()
+        for i in range(g):
+            jac = np.zeros((2 * n, p + k))
+            for j in range(p):
+                jac[:, j] = (moved[j][i] - r[i]) / hq[i, j]
+            dz = (moved[p][i] - r[i]).reshape(n, 2) / hz[i, spot][:, None]
+            for m in range(n):
+                jac[2 * m:2 * m + 2, p + spot[m]] = dz[m]
+            normal = jac.T @ jac
+            step = -np.linalg.solve(normal + damping[i] * np.diag(np.diag(normal))
+                                    + 1e-12 * np.eye(p + k), jac.T @ r[i])
+            new_q[i] = np.clip(q[i] + step[:p], low_q, high_q)
+            new_z[i] = np.clip(z[i] + step[p:], -PRESS_OFFSET_BOUND_M, PRESS_OFFSET_BOUND_M)
+        new_r = residuals(new_q, new_z)
+        new_ss = (new_r ** 2).sum(1)
+        better = new_ss < ss
+        q[better], z[better], r[better], ss[better] = (new_q[better], new_z[better],
+                                                       new_r[better], new_ss[better])
+        damping = np.where(better, damping / 3, damping * 10)
+        say(f"calibrate fit: friction profile, step {it + 1} of {PROFILE_ITERS}")
+    ss_fit = best["rms"] ** 2 * 2 * n
+    dof = max(2 * n - k - len(fitted_names), 1)
+    threshold = float(stats.f.ppf(0.95, 1, dof)) * ss_fit / dof
+    points = sorted([(s0, ss_fit)] + list(zip(scales.tolist(), ss.tolist())))
+    xs, ss = np.array([pt[0] for pt in points]), np.array([pt[1] for pt in points])
+    value, low, high, open_low, open_high = profile_interval(xs, ss, s0, threshold,
+                                                             (lo_bound, hi_bound))
+    return dict(value=value, interval=(low, high), open_low=open_low, open_high=open_high,
+                scales=xs.tolist(), sum_sq=ss.tolist(), threshold=threshold, dof=dof)
+
+
+def profile_interval(xs, ss, s0: float, threshold: float, bounds):
+    """(value, low, high, open low, open high) of a profile: sums of squares `ss` at the sorted
+    points `xs`, `s0` the optimiser's end among them. The interval spans the points within
+    `threshold` of the lowest, out to where the profile crosses it (linear between points); a
+    side still within it at the scan's last point is open and runs to `bounds`. The value is
+    s0 if inside, else the profile's minimum."""
+    xs, ss = np.asarray(xs, float), np.asarray(ss, float)
+    excess = ss - ss.min() - threshold
+    inside = excess <= 0
+    i_lo, i_hi = int(np.argmax(inside)), len(xs) - 1 - int(np.argmax(inside[::-1]))
+
+    def crossing(i, j):
+        return float(xs[i] + (xs[j] - xs[i]) * excess[i] / (excess[i] - excess[j]))
+
+    open_low, open_high = i_lo == 0, i_hi == len(xs) - 1
+    low = float(bounds[0]) if open_low else crossing(i_lo, i_lo - 1)
+    high = float(bounds[1]) if open_high else crossing(i_hi, i_hi + 1)
+    value = s0 if low <= s0 <= high else float(np.clip(_profile_minimum(xs, ss), low, high))
+    return value, low, high, open_low, open_high
+
+
+def _profile_minimum(xs, ss) -> float:
+    """Where the parabola through the profile's lowest point and its two neighbours bottoms
+    out (the lowest point itself at the scan's end)."""
+    i = int(np.argmin(ss))
+    if i in (0, len(xs) - 1):
+        return float(xs[i])
+    (x0, x1, x2), (y0, y1, y2) = xs[i - 1:i + 2], ss[i - 1:i + 2]
+    curvature = (y0 - y1) / (x0 - x1) - (y1 - y2) / (x1 - x2)   # > 0: y1 lies below both
+    vertex = 0.5 * (x0 + x1 - (y0 - y1) / (x0 - x1) * (x0 - x2) / curvature)
+    return float(np.clip(vertex, x0, x2))
 
 
 def fit(paths, starts=DEFAULT_STARTS, properties=DEFAULT_PROPERTIES, sim_cfg=None,
@@ -308,25 +459,46 @@ def fit(paths, starts=DEFAULT_STARTS, properties=DEFAULT_PROPERTIES, sim_cfg=Non
     n = len(swipes.page)
     fitted_names = [k for k in PROPERTIES if k in properties]
     say = progress or (lambda msg: None)
+    thickness = thickness_from_surfaces(swipes) if "thickness_mm" in fitted_names else None
+    if thickness:   # measured by the depth camera: held there, not fitted
+        fitted_names.remove("thickness_mm")
+        start_papers = [dataclasses.replace(p, thickness_mm=thickness["value_mm"])
+                        for p in start_papers]
+        say(f"calibrate fit: thickness {thickness['value_mm']:.3f} mm from the surfaces over "
+            f"pages {thickness['pages'][0]}-{thickness['pages'][1]}")
     say(f"calibrate fit: {n} swipes in contact ({len(swipes.left_out)} left out), fitting "
         f"{', '.join(fitted_names)} from {', '.join(p.name for p in start_papers)}")
     replay = Replay(swipes, sim_cfg)
     tries = [_fit_from(p, fitted_names, replay, swipes, max_iters, say) for p in start_papers]
     best = min(tries, key=lambda t: t["rms"])
-    start_paper, values, widths, bounds = best["start"], best["values"], best["widths"], \
-        best["bounds"]
-    determined = {k: bool(k in IDENTIFIED and k in fitted_names and np.isfinite(widths[k])
-                          and widths[k] < DETERMINED_WITHIN * values[k]
-                          and bounds[k][0] < values[k] < bounds[k][1]) for k in PROPERTIES}
-    paper, calibration = _paper_with_calibration(start_paper, swipes, values, widths, determined,
-                                                 fitted_names, paths)
+    start_paper, values, widths = best["start"], dict(best["values"]), best["widths"]
+    intervals, determined = {}, dict.fromkeys(PROPERTIES, False)
+    profile = None
+    if "friction_scale" in fitted_names:
+        profile = friction_profile(best, fitted_names, replay, swipes, say)
+        low, high = profile["interval"]
+        values["friction_scale"] = profile["value"]
+        determined["friction_scale"] = bool(
+            not profile["open_low"] and not profile["open_high"]
+            and high - low < 2 * DETERMINED_WITHIN * profile["value"])
+        intervals["friction_scale"] = (low, high, "fit, the residual's profile" + (
+            "" if determined["friction_scale"] else "; not determined: the profile stays "
+            "within its 95% threshold to the scan's end, or the interval is wider than +-25%"))
+    if thickness:
+        determined["thickness_mm"] = True
+        intervals["thickness_mm"] = (*thickness["interval_mm"], (
+            f"measured: the logged surfaces' slope over pages {thickness['pages'][0]}-"
+            f"{thickness['pages'][1]} (depth camera, {thickness['swipes']} swipes)"))
+    paper, calibration = _paper_with_calibration(start_paper, swipes, values, widths, intervals,
+                                                 determined, fitted_names, paths)
     report = dict(swipes=n, left_out=[list(s) for s in swipes.left_out], start=start_paper.name,
                   residual_rms_sigma=best["rms"], sigma_n=float(swipes.sigma[0]),
                   starts={t["start"].name: dict(residual_rms_sigma=t["rms"],
                                                 initial_rms_sigma=t["initial_rms"],
                                                 seconds=t["seconds"]) for t in tries},
                   values={k: float(v) for k, v in values.items()},
-                  half_width_95={k: float(v) for k, v in widths.items()},
+                  half_width_95_jtj={k: float(v) for k, v in widths.items()},
+                  friction_profile=profile, thickness_from_surfaces=thickness,
                   determined=determined,
                   press_offsets_m=[float(v) for v in best["offsets"]],
                   measured=swipes.ft.tolist(), fitted=best["fitted"].tolist(),
@@ -337,32 +509,37 @@ def fit(paths, starts=DEFAULT_STARTS, properties=DEFAULT_PROPERTIES, sim_cfg=Non
     return dict(paper=paper, calibration=calibration, report=report)
 
 
-def _paper_with_calibration(start, swipes, values, widths, determined, fitted, paths):
-    """The fitted paper's JSON dict: Table II's fields, then the `calibration` block. A
-    property the swipe determines carries its interval; one fitted but not determined keeps
-    its fitted value (with the others it reproduces the logged F/T) and no interval; one not
-    fitted keeps the start paper's value."""
+def _paper_with_calibration(start, swipes, values, widths, intervals, determined, fitted,
+                            paths):
+    """The fitted paper's JSON dict: Table II's fields, then the `calibration` block.
+    `intervals` maps a property to (low, high, source): the friction's profile interval
+    (running to the fit's bound on a side where the residual stays flat), the thickness
+    measured from depth; a property fitted without an interval keeps its fitted value (with
+    the others it reproduces the logged F/T); one not fitted keeps the start paper's value."""
     from flipbot_jax.papers import CALIBRATION_FORMAT
 
     scale = dict(static_friction=start.static_friction, kinetic_friction=start.kinetic_friction)
     props = {}
     for name in ("static_friction", "kinetic_friction", *PROPERTIES[1:]):
         key = "friction_scale" if name in scale else name
-        value, half = values[key] * scale.get(name, 1.0), widths[key] * scale.get(name, 1.0)
-        if determined[key]:
-            entry = dict(value=value, interval_95=[value - half, value + half], source="fit")
+        k = scale.get(name, 1.0)
+        value = float(values[key] * k)
+        if key in intervals:
+            low, high, source = intervals[key]
+            entry = dict(value=value, interval_95=[float(low * k), float(high * k)],
+                         source=source)
         elif key in fitted:
             entry = dict(value=value, interval_95=None, source=(
                 f"fit, jointly with the friction; not determined by one press depth (J^T J gave "
-                f"+- {half:.3g}, but fits of other logs of one paper scatter far wider)"))
+                f"+- {widths[key]:.3g}, but fits of other logs of one paper scatter far wider)"))
         else:
             entry = dict(value=value, interval_95=None, source=f"start paper '{start.name}'")
-        props[name] = {k: (float(v) if isinstance(v, (float, np.floating)) else
-                           [float(x) for x in v] if isinstance(v, list) else v)
-                       for k, v in entry.items()}
-    if "kinetic_friction" in props and determined["friction_scale"]:
-        props["kinetic_friction"]["source"] = (
-            "fit, scaled with the static friction (the start paper's kinetic / static ratio)")
+        props[name] = entry
+    if "friction_scale" in intervals:   # the swipe meets the finger's friction, the static's
+        props["kinetic_friction"] = dict(
+            value=props["kinetic_friction"]["value"], interval_95=None,
+            source="fit, scaled with the static friction by the start paper's kinetic / static "
+                   "ratio; not determined (the finger's friction follows the static one)")
     paper = dict(name=swipes.paper or "fitted", **{k: v["value"] for k, v in props.items()})
     calibration = dict(format=CALIBRATION_FORMAT, method="calibrate fit: swipes replayed on C "
                        "MuJoCo, fx / fz phase means", logs=[str(p) for p in paths],

@@ -1,4 +1,5 @@
-"""The fit's report: measured against fitted F/T per swipe (PNG) and a one-page HTML."""
+"""The fit's report: measured against fitted F/T per swipe, the press offsets and the
+friction's profile (PNG), and a one-page HTML."""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ def chart(result: dict, path) -> None:
 
     rep = result["report"]
     measured, fitted = np.asarray(rep["measured"]), np.asarray(rep["fitted"])
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    profile = rep.get("friction_profile")
+    fig, axes = plt.subplots(1, 4 if profile else 3, figsize=(17 if profile else 13, 3.6))
     x = np.arange(len(measured))
     for j, (ax, name) in enumerate(zip(axes[:2], CHANNEL_NAMES)):
         ax.errorbar(x, measured[:, j], yerr=2 * rep["sigma_n"], fmt="o", ms=4, label="logged")
@@ -27,10 +29,23 @@ def chart(result: dict, path) -> None:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     off = 1e3 * np.asarray(rep["press_offsets_m"])
-    axes[2].bar(x, off, color="C2")
-    axes[2].set_xlabel("swipe")
+    axes[2].bar(np.arange(len(off)), off, color="C2")
+    axes[2].set_xlabel("spot" if len(off) < len(x) else "swipe")
     axes[2].set_ylabel("fitted press offset (mm)")
     axes[2].grid(alpha=0.3)
+    if profile:
+        static = result["calibration"]["properties"]["static_friction"]
+        per_scale = static["value"] / profile["value"]
+        mu, ss = per_scale * np.asarray(profile["scales"]), np.asarray(profile["sum_sq"])
+        ax = axes[3]
+        ax.plot(mu, ss - ss.min(), "o-", ms=4)
+        ax.axhline(profile["threshold"], color="C3", ls="--", label="95% threshold")
+        low, high = static["interval_95"]
+        ax.axvspan(low, min(high, mu.max()), color="C2", alpha=0.15, label="interval")
+        ax.set_xlabel("static friction")
+        ax.set_ylabel("residual sum of squares - min (sigma^2)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
     fig.suptitle(f"calibrate fit: {len(x)} swipes, residual rms {rep['residual_rms_sigma']:.1f} "
                  "sensor sigmas", x=0.02, ha="left")
     fig.tight_layout()

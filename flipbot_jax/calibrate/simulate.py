@@ -5,7 +5,9 @@ set-up's nuisance (`env/nuisance.py`: each sheet's variation, the camera's noise
 arm's repeatability, the F/T sensor's noise on every reading) at random pages, and writes
 LOGS/swipes.jsonl in the format of `flipbot_jax/export/swipe_log.py`: the simulator's own
 timeline (1 kHz, the touch's 280 readings), the commanded wrist trajectory of the touch, the
-surface the depth crop gave. The robot's log holds its own timeline (the authors' code: 2 s at
+surface the depth crop gave. With `probe_press_m`, each swipe is followed by the second press
+at its spot that deep below it (`motion.deeper_touch`, planned from the swipe's own look), both
+records sharing the swipe's `spot`. The robot's log holds its own timeline (the authors' code: 2 s at
 100 Hz); a fit compares the phases' means of the two.
 """
 
@@ -17,16 +19,18 @@ import numpy as np
 
 
 def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed: int,
-             out: Path, sim_cfg=None, nuisance=None) -> Path:
-    """Write `swipes` simulated swipes of the paper to out/swipes.jsonl; returns its path."""
+             out: Path, sim_cfg=None, nuisance=None, probe_press_m: float | None = None) -> Path:
+    """Write `swipes` simulated swipes of the paper to out/swipes.jsonl (and after each, with
+    `probe_press_m`, its second press); returns its path."""
     import jax
+    import jax.numpy as jnp
 
     from flipbot_jax.env.nuisance import Nuisance
-    from flipbot_jax.env.swipe import swipe
+    from flipbot_jax.env.swipe import press_again, swipe
     from flipbot_jax.evaluation.protocols import attempt_scene
     from flipbot_jax.export.swipe_log import SwipeLog
     from flipbot_jax.papers import load_paper
-    from flipbot_jax.physics import camera
+    from flipbot_jax.physics import camera, motion
     from flipbot_jax.physics.backend import make_physics
     from flipbot_jax.physics.config import SimConfig
     from flipbot_jax.physics.scene import (DEFAULT_PAGES, scenario_index, stack_scenes,
@@ -38,6 +42,9 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
     if isinstance(swipes, bool) or not isinstance(swipes, int) or swipes < 1:
         raise ValueError(f"--swipes must be an integer >= 1, got {swipes!r}")
     sim_cfg = sim_cfg or SimConfig(backend="c")
+    if probe_press_m is not None:
+        motion.deeper_touch(np.zeros((sim_cfg.motion.swipe_steps, 3)), probe_press_m,
+                            sim_cfg.motion)   # checks the depth before anything runs
     nuisance = Nuisance() if nuisance is None else nuisance
     out = Path(out)
     path = out / "swipes.jsonl"
@@ -57,6 +64,15 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
 
     results = jax.device_get(jax.jit(jax.vmap(one))(batch, jax.random.split(
         jax.random.PRNGKey(seed), swipes)))
+    probes = None
+    if probe_press_m is not None:
+        def again(p, touch, key):
+            return press_again(physics, physics.scene_model(p), p,
+                               motion.deeper_touch(touch, probe_press_m, sim_cfg.motion, jnp),
+                               key)
+
+        probes = jax.device_get(jax.jit(jax.vmap(again))(
+            batch, results.touch, jax.random.split(jax.random.fold_in(jax.random.PRNGKey(seed), 2), swipes)))
     cam = sim_cfg.camera
     dt = sim_cfg.solver.timestep_s
     out.mkdir(parents=True, exist_ok=True)
@@ -69,7 +85,16 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
             surface = float(camera.surface_estimate(depth, cam))
             touch = np.asarray(results.touch[i], np.float64)
             t = (np.arange(len(touch)) + 1) * dt
-            log.record(scenario, tilt_deg, int(pages[i]), surface,
-                       dict(t_s=t, x_m=touch[:, 0], z_m=touch[:, 1]),
-                       t, np.asarray(results.ft_series[i], np.float64))
+            if probes is None:
+                log.record(scenario, tilt_deg, int(pages[i]), surface,
+                           dict(t_s=t, x_m=touch[:, 0], z_m=touch[:, 1]),
+                           t, np.asarray(results.ft_series[i], np.float64))
+                continue
+            if probes[1][i]:
+                continue
+            deeper = motion.deeper_touch(touch, probe_press_m, sim_cfg.motion)
+            for z, series in ((touch, results.ft_series[i]), (deeper, probes[0][i])):
+                log.record(scenario, tilt_deg, int(pages[i]), surface,
+                           dict(t_s=t, x_m=z[:, 0], z_m=z[:, 1]), t,
+                           np.asarray(series, np.float64), spot=i)
     return path

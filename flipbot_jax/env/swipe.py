@@ -55,6 +55,26 @@ def look(physics: Physics, m, p: SceneParams, d, key: jax.Array) -> Look:
     return Look(depth=depth, touch=touch, end_pose=end_pose)
 
 
+def _with_sensor_noise(series, p: SceneParams, key: jax.Array):
+    """Tared F/T readings (steps, 6) as the sensor gives them: each with its own noise."""
+    noise = jax.random.normal(key, series.shape)
+    return (series + p.ft_noise_std * jnp.asarray(FT_NOISE_SCALE) * noise).astype(jnp.float32)
+
+
+def press_again(physics: Physics, m, p: SceneParams, touch, key: jax.Array):
+    """Every F/T reading (touch steps, 6; tared, each with the sensor's noise) of the wrist
+    targets `touch` from the scene at rest, and whether the physics diverged: a second press
+    at a swipe's spot, planned from that swipe's look (`motion.deeper_touch`)."""
+    mo = physics.cfg.motion
+    settle = motion.settle_controls(mo, jnp, physics.float_dtype)
+    touch = jnp.asarray(touch, physics.float_dtype)
+    given = lambda d: Look(depth=None, touch=touch, end_pose=touch[-1])
+    d, _, ft_free, every = two_rollouts(physics, m, physics.initial_data(m, p), settle, given,
+                                        mo.tare_window(), None)
+    series = _with_sensor_noise(every - ft_free, p, key)
+    return series, physics.diverged(d) | ~jnp.isfinite(series).all()
+
+
 def gripper_offset(physics: Physics, p: SceneParams):
     """(2,) x, z error of the gripper this attempt: the arm's repeatability and its z drift
     over the pages flipped."""
@@ -77,10 +97,8 @@ def swipe(physics: Physics, m, p: SceneParams, key: jax.Array,
         d, seen, ft_free, every = two_rollouts(physics, m, physics.initial_data(m, p), settle,
                                                look_here, mo.tare_window(), None)
         start, stop = mo.ft_window()
-        ft, series = every[start:stop].mean(axis=0), every - ft_free
-        noise = jax.random.normal(jax.random.fold_in(key_ft, 1), series.shape)
-        series = (series + p.ft_noise_std * jnp.asarray(FT_NOISE_SCALE) * noise).astype(
-            jnp.float32)
+        ft = every[start:stop].mean(axis=0)
+        series = _with_sensor_noise(every - ft_free, p, jax.random.fold_in(key_ft, 1))
     else:
         d, seen, ft_free, ft = physics.settle_look_touch(
             m, physics.initial_data(m, p), settle, look_here, mo.tare_window(), mo.ft_window())

@@ -7,12 +7,15 @@ controller writes logs while it works. A log is JSON lines: a header, then one l
      "ft_rate_hz": 100.0, "ft_bias": "...", "paper": "my paper", "note": "..."}
     {"swipe": 0, "scenario": "book", "tilt_deg": 0.0, "page": 3, "surface_m": 0.0071,
      "commanded": {"press_m": 0.0015, ...} or {"t_s": [...], "x_m": [...], "z_m": [...]},
-     "ft": {"t_s": [...], "values": [[fx, fy, fz, mx, my, mz], ...]}}
+     "ft": {"t_s": [...], "values": [[fx, fy, fz, mx, my, mz], ...]}, "spot": 3}
 
 Units are those of `UNITS` (N, N*m, m, s, deg) and the F/T is in the sensor's frame; a header
 declaring others is refused. `surface_m` is the stack's height under the swipe as the depth
 camera gave it. `commanded` is the gripper's commanded trajectory, or the swipe's parameters
-when the trajectory follows from them. Each line is written whole and flushed, so a log cut
+when the trajectory follows from them. `spot` (optional, an integer) marks presses made at one
+place of the stack from one look: a swipe and its second, deeper press (the probe that
+`examples/robot_loop.py --probe-press` records) share it, so a fit gives them one depth error.
+Each line is written whole and flushed, so a log cut
 short by a crash keeps every swipe before its last line.
 """
 
@@ -100,6 +103,9 @@ def check_swipe(record, index: int | None = None) -> dict:
     if isinstance(page, bool) or not isinstance(page, int) or page < 0:
         raise SwipeLogError(f"{where} field 'page' must be an integer >= 0, got {page!r}")
     _finite_number(record["surface_m"], f"{where} field 'surface_m'")
+    spot = record.get("spot")
+    if spot is not None and (isinstance(spot, bool) or not isinstance(spot, int) or spot < 0):
+        raise SwipeLogError(f"{where} field 'spot' must be an integer >= 0, got {spot!r}")
     commanded = record["commanded"]
     if not isinstance(commanded, dict) or not commanded:
         raise SwipeLogError(f"{where} field 'commanded' must be the trajectory "
@@ -184,11 +190,14 @@ class SwipeLog:
         os.fsync(self._file.fileno())
 
     def record(self, scenario: str, tilt_deg: float, page: int, surface_m: float,
-               commanded: dict, ft_t_s, ft_values) -> None:
-        """Append one swipe (checked first: a bad reading raises and writes nothing)."""
+               commanded: dict, ft_t_s, ft_values, spot: int | None = None) -> None:
+        """Append one swipe (checked first: a bad reading raises and writes nothing); `spot`
+        groups the presses made at one place from one look."""
         rec = dict(swipe=self._swipes, scenario=scenario, tilt_deg=float(tilt_deg),
                    page=int(page), surface_m=float(surface_m), commanded=_jsonable(commanded),
                    ft=dict(t_s=_jsonable(ft_t_s), values=_jsonable(ft_values)))
+        if spot is not None:
+            rec["spot"] = spot
         check_swipe(rec, self._swipes)
         self._write(rec)
         self._swipes += 1

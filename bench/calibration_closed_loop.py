@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -41,6 +40,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tilts", default="0")
     ap.add_argument("--set", action="append", default=[], help="passed to both trainings")
+    ap.add_argument("--properties", default=None,
+                    help="passed to `calibrate fit --properties` (default: all)")
     ap.add_argument("--out", default=None, help="keep the logs, the fit and the runs here")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -51,7 +52,8 @@ def main(argv=None) -> int:
               "--seed", str(args.seed), "--out", str(out / "logs")], log)
         fitted = out / "fitted.json"
         _run(["-m", "flipbot_jax.calibrate", "fit", str(out / "logs" / "swipes.jsonl"),
-              "--out", str(fitted)], log)
+              "--out", str(fitted)]
+             + (["--properties", args.properties] if args.properties else []), log)
         sets = [a for s in args.set for a in ("--set", s)]
         runs = dict(fitted=["--set", f"scenes.papers=({str(fitted)!r},)"], printer=[])
         rows = {}

@@ -253,6 +253,25 @@ def _bounds(start) -> dict:
                 thickness_mm=(0.02, 0.6), density_gsm=(20.0, _BOUNDS["density_gsm"][1]))
 
 
+def _offset_steps(offsets):
+    """Each press offset's finite-difference step, backwards at the upper bound."""
+    return np.where(offsets + PRESS_OFFSET_STEP_M > PRESS_OFFSET_BOUND_M, -PRESS_OFFSET_STEP_M,
+                    PRESS_OFFSET_STEP_M)
+
+
+def _jacobian(r0, moved, steps, r_offsets, h_z, spot, spots: int) -> np.ndarray:
+    """(2n, p + spots) forward differences of the whitened residual r0 (2n,): a column per
+    property from `moved` (p, 2n), each moved by its `steps` (p,), then one per spot from
+    `r_offsets` (2n,), every offset moved by `h_z` (spots,) at once: swipe i's F/T depends on
+    its own spot's offset only."""
+    n, p = len(spot), len(steps)
+    jac = np.zeros((2 * n, p + spots))
+    jac[:, :p] = ((moved - r0) / np.reshape(steps, (-1, 1))).T
+    dz = (r_offsets - r0).reshape(n, 2) / h_z[spot][:, None]
+    jac[np.arange(2 * n), p + np.repeat(spot, 2)] = dz.reshape(-1)
+    return jac
+
+
 def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: int, say) -> dict:
     """One Gauss-Newton fit (sysid.optimize, scipy's trust region) from paper `start`: the
     fitted properties' values, their 95% half-widths, the press offsets (one a spot), the
@@ -260,7 +279,7 @@ def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: in
     from mujoco import sysid
 
     t0 = time.time()
-    n, n_props, spot = len(swipes.page), len(fitted_names), swipes.spot
+    n_props, spot = len(fitted_names), swipes.spot
     bounds = _bounds(start)
     initial = dict(friction_scale=1.0, youngs_modulus_gpa=start.youngs_modulus_gpa,
                    thickness_mm=start.thickness_mm, density_gsm=start.density_gsm)
@@ -285,29 +304,21 @@ def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: in
 
     def jacobian(x):
         """Forward differences in one batch: one candidate per property, one for every press
-        offset at once (swipe i's F/T depends on its own spot's offset only)."""
-        offsets = x[n_props:][spot]
-        cands, offs, steps = [paper(x)], [offsets], []
+        offset at once."""
+        offsets = x[n_props:]
+        cands, steps = [paper(x)], []
         for j, name in enumerate(fitted_names):
             h = RELATIVE_STEP[name] * x[j]
             h = -h if x[j] + h > bounds[name][1] else h
             c = x.copy()
             c[j] += h
             cands.append(paper(c))
-            offs.append(offsets)
             steps.append(h)
-        h_z = np.where(offsets + PRESS_OFFSET_STEP_M > PRESS_OFFSET_BOUND_M,
-                       -PRESS_OFFSET_STEP_M, PRESS_OFFSET_STEP_M)
+        h_z = _offset_steps(offsets)
         cands.append(paper(x))
-        offs.append(offsets + h_z)
+        offs = [offsets[spot]] * (1 + n_props) + [(offsets + h_z)[spot]]
         r = whitened(replay(cands, offs))   # (k, 2n)
-        jac = np.zeros((2 * n, len(x)))
-        for j, h in enumerate(steps):
-            jac[:, j] = (r[1 + j] - r[0]) / h
-        dz = (r[-1] - r[0]).reshape(n, 2) / h_z[:, None]
-        for i in range(n):
-            jac[2 * i:2 * i + 2, n_props + spot[i]] = dz[i]
-        return jac
+        return _jacobian(r[0], r[1:-1], np.asarray(steps), r[-1], h_z, spot, swipes.spots)
 
     initial_rms = float(np.sqrt(np.mean(residual(params.as_vector())[0][0] ** 2)))
     with contextlib.redirect_stdout(io.StringIO()):   # the optimiser's own iteration table
@@ -357,18 +368,13 @@ def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) ->
     for it in range(PROFILE_ITERS):
         hq = q * np.array([RELATIVE_STEP[name] for name in others])
         hq = np.where(q + hq > high_q, -hq, hq)
-        hz = np.where(z + PRESS_OFFSET_STEP_M > PRESS_OFFSET_BOUND_M, -PRESS_OFFSET_STEP_M,
-                      PRESS_OFFSET_STEP_M)
-        moved = [residuals(q + hq * (np.arange(p) == j), z) for j in range(p)]
-        moved.append(residuals(q, z + hz))
+        hz = _offset_steps(z)
+        moved = np.array([residuals(q + hq * (np.arange(p) == j), z) for j in range(p)]
+                         ).reshape(p, g, r.shape[1])
+        moved_z = residuals(q, z + hz)
         new_q, new_z = q.copy(), z.copy()
         for i in range(g):
-            jac = np.zeros((2 * n, p + k))
-            for j in range(p):
-                jac[:, j] = (moved[j][i] - r[i]) / hq[i, j]
-            dz = (moved[p][i] - r[i]).reshape(n, 2) / hz[i, spot][:, None]
-            for m in range(n):
-                jac[2 * m:2 * m + 2, p + spot[m]] = dz[m]
+            jac = _jacobian(r[i], moved[:, i], hq[i], moved_z[i], hz[i], spot, k)
             normal = jac.T @ jac
             step = -np.linalg.solve(normal + damping[i] * np.diag(np.diag(normal))
                                     + 1e-12 * np.eye(p + k), jac.T @ r[i])

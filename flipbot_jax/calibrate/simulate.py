@@ -23,7 +23,6 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
     """Write `swipes` simulated swipes of the paper to out/swipes.jsonl (and after each, with
     `probe_press_m`, its second press); returns its path."""
     import jax
-    import jax.numpy as jnp
 
     from flipbot_jax.env.nuisance import Nuisance
     from flipbot_jax.env.swipe import press_again, swipe
@@ -43,8 +42,7 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
         raise ValueError(f"--swipes must be an integer >= 1, got {swipes!r}")
     sim_cfg = sim_cfg or SimConfig(backend="c")
     if probe_press_m is not None:
-        motion.deeper_touch(np.zeros((sim_cfg.motion.swipe_steps, 3)), probe_press_m,
-                            sim_cfg.motion)   # checks the depth before anything runs
+        motion.check_extra_press(probe_press_m)
     nuisance = Nuisance() if nuisance is None else nuisance
     out = Path(out)
     path = out / "swipes.jsonl"
@@ -64,15 +62,16 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
 
     results = jax.device_get(jax.jit(jax.vmap(one))(batch, jax.random.split(
         jax.random.PRNGKey(seed), swipes)))
+    touches = np.asarray(results.touch, np.float64)
     probes = None
-    if probe_press_m is not None:
-        def again(p, touch, key):
-            return press_again(physics, physics.scene_model(p), p,
-                               motion.deeper_touch(touch, probe_press_m, sim_cfg.motion, jnp),
-                               key)
+    if probe_press_m is not None:   # each swipe's touch pressing deeper, from the same look
+        deeper = motion.deeper_touch(touches, probe_press_m, sim_cfg.motion)
 
-        probes = jax.device_get(jax.jit(jax.vmap(again))(
-            batch, results.touch, jax.random.split(jax.random.fold_in(jax.random.PRNGKey(seed), 2), swipes)))
+        def again(p, touch, key):
+            return press_again(physics, physics.scene_model(p), p, touch, key)
+
+        probe_keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(seed), 2), swipes)
+        probes = jax.device_get(jax.jit(jax.vmap(again))(batch, deeper, probe_keys))
     cam = sim_cfg.camera
     dt = sim_cfg.solver.timestep_s
     out.mkdir(parents=True, exist_ok=True)
@@ -83,7 +82,7 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
                 continue   # a diverged simulation is no measurement
             depth = np.asarray(results.obs.depth[i], np.float64)
             surface = float(camera.surface_estimate(depth, cam))
-            touch = np.asarray(results.touch[i], np.float64)
+            touch = touches[i]
             t = (np.arange(len(touch)) + 1) * dt
             if probes is None:
                 log.record(scenario, tilt_deg, int(pages[i]), surface,
@@ -92,8 +91,7 @@ def simulate(paper_name: str, scenario: str, tilt_deg: float, swipes: int, seed:
                 continue
             if probes[1][i]:
                 continue
-            deeper = motion.deeper_touch(touch, probe_press_m, sim_cfg.motion)
-            for z, series in ((touch, results.ft_series[i]), (deeper, probes[0][i])):
+            for z, series in ((touch, results.ft_series[i]), (deeper[i], probes[0][i])):
                 log.record(scenario, tilt_deg, int(pages[i]), surface,
                            dict(t_s=t, x_m=z[:, 0], z_m=z[:, 1]), t,
                            np.asarray(series, np.float64), spot=i)

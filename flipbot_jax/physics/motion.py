@@ -129,15 +129,20 @@ def swipe_controls(surface_z, pad_radius: float, offset, cfg: MotionConfig, xp=n
 MAX_EXTRA_PRESS_M = 0.003   # a second press at most this much deeper than the swipe's
 
 
+def check_extra_press(extra_press_m) -> None:
+    """Refuse a second press that is not a number in (0, MAX_EXTRA_PRESS_M] m, naming it."""
+    if isinstance(extra_press_m, bool) or not isinstance(extra_press_m, (int, float)) or not (
+            0 < extra_press_m <= MAX_EXTRA_PRESS_M):
+        raise ValueError(f"the extra press must be a number in (0, {MAX_EXTRA_PRESS_M}] m, got "
+                         f"{extra_press_m!r}")
+
+
 def deeper_touch(touch, extra_press_m: float, cfg: MotionConfig, xp=np):
     """The swipe's (swipe_steps, 3) targets `touch` pressing `extra_press_m` deeper: the same
     descent, the press phase ramped that much further down, rub and hold there. A second press
     at the same spot planned from the swipe's look (no new depth image), so the step in fz
     between the two presses is free of the depth camera's error."""
-    if isinstance(extra_press_m, bool) or not isinstance(extra_press_m, (int, float)) or not (
-            0 < extra_press_m <= MAX_EXTRA_PRESS_M):
-        raise ValueError(f"the extra press must be a number in (0, {MAX_EXTRA_PRESS_M}] m, got "
-                         f"{extra_press_m!r}")
+    check_extra_press(extra_press_m)
     deeper = dataclasses.replace(cfg, swipe_press_m=cfg.swipe_press_m + extra_press_m)
     zero = np.zeros(2)
     step = swipe_controls(0.0, 0.0, zero, deeper)[0] - swipe_controls(0.0, 0.0, zero, cfg)[0]

@@ -12,11 +12,17 @@ At one batch size, each part is its own jitted program over the batch, timed aft
   step     the whole environment step, attempt then the next swipe (bench/env_throughput.py).
 Prints one JSON line per part as it finishes (device, batch, part, seconds per call, physics
 steps per call and per second), so that a run cut short keeps what it measured.
+
+For a kernel-level account (bench/kernel_account.py) one more call of each part can be traced
+with JAX's profiler (`--trace DIR`: DIR/PART, a Perfetto trace of every kernel, Warp's too) or
+bracketed by the CUDA profiler's start and stop (`--profile-range`, for
+`ncu --profile-from-start off`).
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import os
 import sys
@@ -35,6 +41,10 @@ def main(argv=None):
     ap.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated, of {PARTS}")
     ap.add_argument("--repeats", type=int, default=1, help="timed calls after the warm one")
     add_sim_flags(ap)
+    ap.add_argument("--trace", default=None, metavar="DIR",
+                    help="trace one more call of each part with jax.profiler into DIR/PART")
+    ap.add_argument("--profile-range", action="store_true",
+                    help="bracket one more call of each part by cuProfilerStart / Stop (ncu)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     parts = [p for p in args.parts.split(",") if p]
@@ -113,6 +123,14 @@ def main(argv=None):
                "physics_steps": steps,
                "physics_steps_per_s": args.batch * steps / call_s if steps else None}
         print(json.dumps(row) if args.json else json.dumps(row, indent=1), flush=True)
+        if args.trace:
+            with jax.profiler.trace(os.path.join(args.trace, part), create_perfetto_trace=True):
+                jax.block_until_ready(compiled(*fn_args))
+        if args.profile_range:   # the CUDA driver's profiler range: ncu profiles this call only
+            cuda = ctypes.CDLL("libcuda.so.1")
+            cuda.cuProfilerStart()
+            jax.block_until_ready(compiled(*fn_args))
+            cuda.cuProfilerStop()
 
 
 if __name__ == "__main__":

@@ -17,6 +17,9 @@
 #                take about 13 minutes on one H200, more than one call: with RUNS set to a
 #                folder that outlives the call (RUNS=/tmp/runs), the same job run again skips
 #                the trainings that finished
+#   kernels      bench/kernel_account.py: one whole step (BATCH, default 16,384) traced kernel by
+#                kernel with jax.profiler, a sample of its launches (NCU_LAUNCHES, default 400)
+#                profiled by Nsight Compute, the account of both in OUT/kernels_BACKEND.json
 #   variants     with the seeds job's policies (the same RUNS): the tables with the nuisance off,
 #                with the old baseline (--flexflip surface), and at 0.5x and 2x the nuisance;
 #                packed into OUT/variants.tgz
@@ -85,6 +88,23 @@ for job in "$@"; do
               done
               tar czf "$out/variants.tgz" -C "$out" log.txt table_no_nuisance table_surface \
                 table_nuisance_x0.5 table_nuisance_x2 ;;
+  kernels)    traces=/tmp/kernel_traces; batch=${BATCH:-16384}
+              run "kernels_trace_$backend" 300 bench/env_breakdown.py --json --backend "$backend" \
+                --batch "$batch" --parts step --trace "$traces" "${sets[@]}"
+              ncu=$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+              metrics=gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed
+              metrics+=,lts__throughput.avg.pct_of_peak_sustained_elapsed
+              metrics+=,sm__throughput.avg.pct_of_peak_sustained_elapsed
+              metrics+=,sm__warps_active.avg.pct_of_peak_sustained_active,launch__grid_size
+              left=$(( end - $(date +%s) - 30 ))
+              echo "== kernels_ncu $(date -u +%T) ($ncu, ${left}s)" >> "$log"
+              timeout "$left" "$ncu" --clock-control none --profile-from-start off \
+                --launch-count "${NCU_LAUNCHES:-400}" --csv --page raw --metrics "$metrics" \
+                python3 bench/env_breakdown.py --json --backend "$backend" --batch "$batch" \
+                --parts step --profile-range "${sets[@]}" > "$out/ncu_$backend.csv" 2>> "$log"
+              echo "== kernels_ncu rc=$? $(date -u +%T)" >> "$log"
+              python3 bench/kernel_account.py "$traces/step" --ncu "$out/ncu_$backend.csv" \
+                --json > "$out/kernels_$backend.json" 2>> "$log" ;;
   *) echo "== unknown job $job" >> "$log" ;;
   esac
 done

@@ -2,6 +2,7 @@
 entry point accepts, and the paper format's calibration block."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -58,7 +59,11 @@ def test_fit_writes_a_paper_that_loads_with_its_calibration_and_report(fitted):
         if name == "thickness_mm" and entry["source"].startswith("measured"):
             assert entry["interval_95"] is not None   # from the surfaces over the pages
             continue
-        assert entry["source"].startswith("fit")   # every property is fitted by default
+        if name in ("youngs_modulus_gpa", "density_gsm"):   # not fitted by default
+            assert entry["interval_95"] is None and entry["source"].startswith("default")
+            assert entry["value"] == getattr(load_paper("coated"), name)
+            continue
+        assert entry["source"].startswith("fit")
         if name != "static_friction":
             assert entry["interval_95"] is None and "not determined" in entry["source"]
     report = json.loads((fitted.parent / "mine.report.json").read_text())
@@ -122,7 +127,8 @@ def test_a_swipe_and_its_second_press_share_one_press_offset(tmp_path):
     rep = got["report"]
     spots = len(rep["press_offsets_m"])   # a swipe without contact is left out alone
     assert rep["swipes"] + len(rep["left_out"]) == 6 and spots <= 3 < rep["swipes"]
-    assert rep["friction_profile"]["dof"] == 2 * rep["swipes"] - spots - 1
+    # the friction, and the modulus and grammage refitted in its profile
+    assert rep["friction_profile"]["dof"] == 2 * rep["swipes"] - spots - 3
     low, high = got["calibration"]["properties"]["static_friction"]["interval_95"]
     assert low <= got["paper"]["static_friction"] <= high
 
@@ -182,3 +188,51 @@ def test_paper_calibration_block_is_checked():
             paper_from_dict(base | dict(calibration=block))
     with pytest.raises(ValueError, match="unknown field"):
         paper_from_dict(base | dict(colour="red"))
+
+
+def test_the_profile_interval_ends_are_refined_to_the_profiles_own_crossings(monkeypatch):
+    """A replay whose fx is linear in the friction gives an exactly parabolic profile: the
+    refined interval's ends sit on the parabola's crossings of the threshold, which straight
+    lines between the coarse grid's points would put well inside."""
+    import importlib
+
+    from scipy import stats
+
+    fit_module = importlib.import_module("flipbot_jax.calibrate.fit")
+
+    start = load_paper("printer")
+    n, sigma = 20, 0.02
+    c = 1.0 + 0.1 * np.arange(n)
+    rng = np.random.default_rng(3)
+    measured = np.stack([0.5 * c + rng.normal(0, sigma, n), c], axis=-1)
+    swipes = fit_module.Swipes(
+        paper="p", scenario=("book",) * n, tilt_deg=np.zeros(n), page=np.arange(n),
+        surface_m=np.zeros(n), touch=np.zeros((n, 1, 3)), ft=measured,
+        sigma=np.full(2, sigma), left_out=(), spot=np.arange(n), stack=np.zeros(n, int))
+
+    def replay(papers, offsets):   # fx = mu c, fz = c (1 + offset): the offsets refit to 0
+        mu = np.array([pp.static_friction for pp in papers])[:, None]
+        return np.stack([mu * c, c * (1 + np.asarray(offsets))], axis=-1)
+
+    best_mu = float(measured[:, 0] @ c / (c @ c))
+    s_best = best_mu / start.static_friction
+    ss_min = float((((best_mu * c - measured[:, 0]) / sigma) ** 2).sum())
+    best = dict(start=start, values=dict(friction_scale=s_best, youngs_modulus_gpa=4.0,
+                                         thickness_mm=0.1, density_gsm=80.0),
+                bounds=fit_module._bounds(start), offsets=np.zeros(n),
+                rms=float(np.sqrt(ss_min / (2 * n))))
+    dof = 2 * n - n - 3   # the friction, the modulus and grammage refitted in the profile
+    curvature = float(((start.static_friction * c / sigma) ** 2).sum())
+    half = math.sqrt(stats.f.ppf(0.95, 1, dof) * ss_min / dof / curvature)
+
+    def interval():
+        got = fit_module.friction_profile(best, ["friction_scale"], replay, swipes, print)
+        return got["interval"], got["value"]
+
+    (low, high), value = interval()
+    assert value == pytest.approx(s_best)
+    assert low == pytest.approx(s_best - half, abs=0.05 * half)
+    assert high == pytest.approx(s_best + half, abs=0.05 * half)
+    monkeypatch.setattr(fit_module, "PROFILE_REFINE_ROUNDS", 0)
+    (coarse_low, coarse_high), _ = interval()   # the grid alone: ends well inside
+    assert high - low > 2 * (coarse_high - coarse_low)

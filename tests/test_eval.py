@@ -377,3 +377,39 @@ def test_landscape_spread_figures():
     # the middle offset parts on the last two actions, both unsettled
     assert out["middle_offset_disagreements"] == {"all": 2, "unsettled_in_either": 2}
     np.testing.assert_array_equal(script.outcome_class([0, 1, 3, 5]), [0, 1, 2, 2])
+
+
+def test_kernel_account_sums_a_traces_kernels_and_weights_ncus_throughput(tmp_path):
+    """bench/kernel_account.py on a made-up Perfetto trace (two kernels on a GPU stream, one
+    overlapping, a host event left out) and an ncu CSV of one of them."""
+    import gzip
+
+    script = _bench("kernel_account")
+    events = [dict(ph="M", pid=1, name="process_name", args=dict(name="/device:GPU:0")),
+              dict(ph="M", pid=1, tid=7, name="thread_name", args=dict(name="Stream #7")),
+              dict(ph="M", pid=2, name="process_name", args=dict(name="/host:CPU")),
+              dict(ph="M", pid=2, tid=3, name="thread_name", args=dict(name="python")),
+              dict(ph="X", pid=1, tid=7, ts=0.0, dur=60.0, name="solve"),
+              dict(ph="X", pid=1, tid=7, ts=50.0, dur=20.0, name="solve"),
+              dict(ph="X", pid=1, tid=7, ts=90.0, dur=10.0, name="narrow"),
+              dict(ph="X", pid=2, tid=3, ts=0.0, dur=500.0, name="host work")]
+    folder = tmp_path / "trace" / "plugins" / "profile" / "run"
+    folder.mkdir(parents=True)
+    with gzip.open(folder / "perfetto_trace.json.gz", "wt") as f:
+        json.dump(dict(traceEvents=events), f)
+    metrics = list(script.NCU_METRICS)
+    csv_text = "\n".join([
+        "==PROF== Connected to process",
+        ",".join(f'"{c}"' for c in ["ID", "Kernel Name", *metrics]),
+        ",".join(['""', '""', *['"%"'] * len(metrics)]),
+        ",".join(f'"{c}"' for c in ["0", "solve", "5000", "2.0", "10", "20.0", "25", "16384"]),
+        ",".join(f'"{c}"' for c in ["1", "solve", "5000", "4.0", "10", "20.0", "25", "16384"])])
+    (tmp_path / "ncu.csv").write_text(csv_text + "\n")
+    out = script.account(tmp_path / "trace", tmp_path / "ncu.csv")
+    assert out["launches"] == 3 and out["distinct_kernels"] == 2
+    assert out["span_ms"] == pytest.approx(0.1) and out["busy_ms"] == pytest.approx(0.08)
+    solve = out["top"][0]
+    assert solve["kernel"] == "solve" and solve["launches"] == 2 and solve["ncu_launches"] == 2
+    assert solve["total_ms"] == pytest.approx(0.08) and solve["sm_pct"] == 20.0
+    assert out["ncu"]["trace_time_covered"] == pytest.approx(80 / 90)   # of kernel time
+    assert out["ncu"]["time_weighted_sm_pct"] == pytest.approx(20.0)

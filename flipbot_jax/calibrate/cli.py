@@ -38,7 +38,7 @@ def write_fit(result: dict, out: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    from flipbot_jax.calibrate.fit import DEFAULT_STARTS, PROPERTIES, fit
+    from flipbot_jax.calibrate.fit import DEFAULT_PROPERTIES, DEFAULT_STARTS, PROPERTIES, fit
     from flipbot_jax.calibrate.simulate import simulate
 
     ap = argparse.ArgumentParser(prog="python -m flipbot_jax.calibrate",
@@ -61,9 +61,11 @@ def main(argv=None) -> int:
                    help="a paper the fit starts from (repeat for several; default printer, "
                    "coated and plastic); the fit with the smallest residual is kept, and its "
                    "start's values stay where the swipe does not determine a property")
-    f.add_argument("--properties", default=",".join(PROPERTIES),
-                   help=f"the properties fitted, comma-separated (default all: "
-                   f"{','.join(PROPERTIES)}); the others keep the start's values")
+    f.add_argument("--properties", default=",".join(DEFAULT_PROPERTIES),
+                   help=f"the properties fitted, comma-separated, among {','.join(PROPERTIES)} "
+                   f"(default {','.join(DEFAULT_PROPERTIES)}: what the swipe determines); the "
+                   "others keep the best start's values, and a thickness measured from the "
+                   "logged surfaces is held at the measurement")
     f.add_argument("--name", default=None, help="the fitted paper's name (default: the log's)")
     f.add_argument("--max-iters", type=int, default=30)
     args = ap.parse_args(argv)

@@ -14,11 +14,13 @@ per set-up), and a fraction of a millimetre changes fz several-fold, so each spo
 press offset (bounded by +-2 mm): a swipe, or a swipe and its second, deeper press planned from
 the same look (the log's `spot`), whose fz step between two known depths is free of the
 offset. That offset takes up the fz level; what is left for the paper is mostly the ratio of
-fx to fz, the friction the finger meets. Young's modulus and grammage (and the thickness
-where it is not measured) are fitted with it (left at the start paper's values they bias the
-friction), but they keep no interval: fits of different logs of one paper scatter by factors
+fx to fz, the friction the finger meets. Young's modulus and grammage are not determined by
+the swipe: fitted with the friction, fits of different logs of one paper scatter by factors
 while J^T J gives them a few percent, with one press depth or two (bench/
-calibration_coverage.py).
+calibration_coverage.py), and a fitted modulus can make sheets so stiff that a policy trained
+on them fails on the real paper. So by default (DEFAULT_PROPERTIES) they keep a stated
+default, the values of the start paper whose fit matched the logs best, and only the friction
+(and the thickness where the logs do not measure it) is fitted; `properties` can fit them too.
 
 The static friction's interval comes from the residual's profile (`friction_profile`), not
 from J^T J: on a grippy paper the finger stops sliding, fx / fz stops growing with the
@@ -50,7 +52,9 @@ PROPERTIES = ("friction_scale", "youngs_modulus_gpa", "thickness_mm", "density_g
 # well above the solver's noise), absolute for the press offsets (m)
 RELATIVE_STEP = dict(friction_scale=0.02, youngs_modulus_gpa=0.10, thickness_mm=0.05,
                      density_gsm=0.05)
-DEFAULT_PROPERTIES = PROPERTIES
+# fitted by default: what the swipe determines (the thickness is measured from the surfaces
+# where the logs span pages); Young's modulus and grammage keep the best start's values
+DEFAULT_PROPERTIES = ("friction_scale", "thickness_mm")
 DEFAULT_STARTS = ("printer", "coated", "plastic")   # Table II's papers
 PRESS_OFFSET_BOUND_M = 0.002
 PRESS_OFFSET_STEP_M = 5e-5
@@ -62,7 +66,11 @@ DETERMINED_WITHIN = 0.25          # the friction is determined where its profile
 # the friction's interval: the residual profiled over these multiples of the fitted friction,
 # the other properties and the press offsets refitted (Levenberg-Marquardt steps) at each one
 PROFILE_SCALES = (0.6, 0.7, 0.8, 0.9, 0.95, 1.05, 1.1, 1.25, 1.5)
-PROFILE_ITERS = 3
+PROFILE_ITERS = 4
+# not determined by the swipe (bench/calibration_coverage.py): held at the best start's values
+# by default, refitted in the friction's profile
+UNDETERMINED = ("youngs_modulus_gpa", "density_gsm")
+PROFILE_REFINE_ROUNDS = 3         # bisections of each closed end of the friction's interval
 
 
 @dataclasses.dataclass(frozen=True)
@@ -336,64 +344,91 @@ def _fit_from(start, fitted_names, replay: Replay, swipes: Swipes, max_iters: in
 
 
 def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) -> dict:
-    """The friction's 95% interval from the residual's profile: the sum of squares at
-    PROFILE_SCALES x the fitted friction, the other fitted properties and each spot's press
-    offset refitted there (PROFILE_ITERS Levenberg-Marquardt steps from the fit's values),
-    against an F(1, dof) threshold on the pooled variance (dof: the residuals less the fitted
-    properties and offsets). Where the contact's fx / fz stops growing with the friction the
-    profile stays flat and the interval runs to the fit's bound; J^T J, a derivative at one
-    point, does not see that. Where a scanned friction beats the optimiser's end by more than
-    the threshold, the value moves to the profile's minimum (`_profile_minimum`)."""
+    """The friction's 95% interval from the residual's profile: the sum of squares at the
+    fitted friction and PROFILE_SCALES x it, the other properties and each spot's press offset
+    refitted there (PROFILE_ITERS Levenberg-Marquardt steps from the fit's values): the fitted
+    ones and the UNDETERMINED ones the fit holds at a default, so that the interval does not
+    rest on that default. Against an F(1, dof) threshold on the pooled variance at the
+    profile's lowest point (dof: the residuals less the friction, the refitted properties and
+    the offsets). Each closed end is then bisected PROFILE_REFINE_ROUNDS times between the
+    grid points that bracket it (the profile is convex there, so a straight line between
+    coarse points would put the end too far in). Where the contact's fx / fz stops growing
+    with the friction the profile stays flat and the interval runs to the fit's bound; J^T J,
+    a derivative at one point, does not see that. Where a scanned friction beats the
+    optimiser's end by more than the threshold, the value moves to the profile's minimum
+    (`_profile_minimum`)."""
     from scipy import stats
 
     start, values, bounds = best["start"], best["values"], best["bounds"]
     lo_bound, hi_bound = bounds["friction_scale"]
     s0 = values["friction_scale"]
-    scales = np.unique(np.clip(s0 * np.asarray(PROFILE_SCALES), lo_bound, hi_bound))
-    scales = scales[~np.isclose(scales, s0)]
-    others = [name for name in fitted_names if name != "friction_scale"]
-    g, n, p, spot, k = len(scales), len(swipes.page), len(others), swipes.spot, swipes.spots
+    scales = np.unique(np.clip(s0 * np.asarray((1.0, *PROFILE_SCALES)), lo_bound, hi_bound))
+    # refitted at each friction: the other fitted properties and those the swipe does not
+    # determine, held by the fit at their defaults, so that the interval holds whatever they are
+    others = [name for name in PROPERTIES if name != "friction_scale" and (
+        name in fitted_names or name in UNDETERMINED)]
+    n, p, spot, k = len(swipes.page), len(others), swipes.spot, swipes.spots
     low_q = np.array([bounds[name][0] for name in others])
     high_q = np.array([bounds[name][1] for name in others])
 
-    def residuals(q, z):   # (g, 2n) whitened, at grid point i's properties q[i], offsets z[i]
-        papers = [candidate_paper(start, values | dict(friction_scale=float(sc))
-                                  | dict(zip(others, qi))) for sc, qi in zip(scales, q)]
-        return ((replay(papers, z[:, spot]) - swipes.ft) / swipes.sigma).reshape(g, -1)
+    def profiled(scales):
+        """The refitted sum of squares at each friction scale of `scales`."""
+        g = len(scales)
 
-    q = np.tile([values[name] for name in others], (g, 1)).reshape(g, p)
-    z = np.tile(best["offsets"], (g, 1))
-    r = residuals(q, z)
-    ss, damping = (r ** 2).sum(1), np.full(g, 1e-2)
-    for it in range(PROFILE_ITERS):
-        hq = q * np.array([RELATIVE_STEP[name] for name in others])
-        hq = np.where(q + hq > high_q, -hq, hq)
-        hz = _offset_steps(z)
-        moved = np.array([residuals(q + hq * (np.arange(p) == j), z) for j in range(p)]
-                         ).reshape(p, g, r.shape[1])
-        moved_z = residuals(q, z + hz)
-        new_q, new_z = q.copy(), z.copy()
-        for i in range(g):
-            jac = _jacobian(r[i], moved[:, i], hq[i], moved_z[i], hz[i], spot, k)
-            normal = jac.T @ jac
-            step = -np.linalg.solve(normal + damping[i] * np.diag(np.diag(normal))
-                                    + 1e-12 * np.eye(p + k), jac.T @ r[i])
-            new_q[i] = np.clip(q[i] + step[:p], low_q, high_q)
-            new_z[i] = np.clip(z[i] + step[p:], -PRESS_OFFSET_BOUND_M, PRESS_OFFSET_BOUND_M)
-        new_r = residuals(new_q, new_z)
-        new_ss = (new_r ** 2).sum(1)
-        better = new_ss < ss
-        q[better], z[better], r[better], ss[better] = (new_q[better], new_z[better],
-                                                       new_r[better], new_ss[better])
-        damping = np.where(better, damping / 3, damping * 10)
-        say(f"calibrate fit: friction profile, step {it + 1} of {PROFILE_ITERS}")
-    ss_fit = best["rms"] ** 2 * 2 * n
-    dof = max(2 * n - k - len(fitted_names), 1)
-    threshold = float(stats.f.ppf(0.95, 1, dof)) * ss_fit / dof
-    points = sorted([(s0, ss_fit)] + list(zip(scales.tolist(), ss.tolist())))
-    xs, ss = np.array([pt[0] for pt in points]), np.array([pt[1] for pt in points])
-    value, low, high, open_low, open_high = profile_interval(xs, ss, s0, threshold,
-                                                             (lo_bound, hi_bound))
+        def residuals(q, z):   # (g, 2n) whitened, at grid point i's properties q[i], offsets z[i]
+            papers = [candidate_paper(start, values | dict(friction_scale=float(sc))
+                                      | dict(zip(others, qi))) for sc, qi in zip(scales, q)]
+            return ((replay(papers, z[:, spot]) - swipes.ft) / swipes.sigma).reshape(g, -1)
+
+        q = np.tile([values[name] for name in others], (g, 1)).reshape(g, p)
+        z = np.tile(best["offsets"], (g, 1))
+        r = residuals(q, z)
+        ss, damping = (r ** 2).sum(1), np.full(g, 1e-2)
+        for _ in range(PROFILE_ITERS):
+            hq = q * np.array([RELATIVE_STEP[name] for name in others])
+            hq = np.where(q + hq > high_q, -hq, hq)
+            hz = _offset_steps(z)
+            moved = np.array([residuals(q + hq * (np.arange(p) == j), z) for j in range(p)]
+                             ).reshape(p, g, r.shape[1])
+            moved_z = residuals(q, z + hz)
+            new_q, new_z = q.copy(), z.copy()
+            for i in range(g):
+                jac = _jacobian(r[i], moved[:, i], hq[i], moved_z[i], hz[i], spot, k)
+                normal = jac.T @ jac
+                step = -np.linalg.solve(normal + damping[i] * np.diag(np.diag(normal))
+                                        + 1e-12 * np.eye(p + k), jac.T @ r[i])
+                new_q[i] = np.clip(q[i] + step[:p], low_q, high_q)
+                new_z[i] = np.clip(z[i] + step[p:], -PRESS_OFFSET_BOUND_M, PRESS_OFFSET_BOUND_M)
+            new_r = residuals(new_q, new_z)
+            new_ss = (new_r ** 2).sum(1)
+            better = new_ss < ss
+            q[better], z[better], r[better], ss[better] = (new_q[better], new_z[better],
+                                                           new_r[better], new_ss[better])
+            damping = np.where(better, damping / 3, damping * 10)
+        return ss
+
+    dof = max(2 * n - k - 1 - p, 1)
+    f95 = float(stats.f.ppf(0.95, 1, dof))
+    points = dict(zip(scales.tolist(), profiled(scales).tolist()))
+    say("calibrate fit: friction profile, grid done")
+    for round_ in range(PROFILE_REFINE_ROUNDS + 1):
+        xs = np.array(sorted(points))
+        ss = np.array([points[x] for x in xs])
+        threshold = f95 * ss.min() / dof
+        value, low, high, open_low, open_high = profile_interval(xs, ss, s0, threshold,
+                                                                 (lo_bound, hi_bound))
+        if round_ == PROFILE_REFINE_ROUNDS:
+            break
+        ends = [end for end, is_open in ((low, open_low), (high, open_high)) if not is_open]
+        mids = [0.5 * (xs[xs < end].max(initial=lo_bound) + xs[xs > end].min(initial=hi_bound))
+                for end in ends]
+        mids = [m for m in mids if not np.isclose(xs, m).any()]
+        if not mids:
+            break
+        mids = np.array(mids + mids[:1])[:2]   # two points a round: one compiled batch size
+        points.update(zip(mids.tolist(), profiled(mids).tolist()))
+        say(f"calibrate fit: friction profile, ends refined ({round_ + 1} of "
+            f"{PROFILE_REFINE_ROUNDS})")
     return dict(value=value, interval=(low, high), open_low=open_low, open_high=open_high,
                 scales=xs.tolist(), sum_sq=ss.tolist(), threshold=threshold, dof=dof)
 
@@ -487,7 +522,9 @@ def fit(paths, starts=DEFAULT_STARTS, properties=DEFAULT_PROPERTIES, sim_cfg=Non
         determined["friction_scale"] = bool(
             not profile["open_low"] and not profile["open_high"]
             and high - low < 2 * DETERMINED_WITHIN * profile["value"])
-        intervals["friction_scale"] = (low, high, "fit, the residual's profile" + (
+        intervals["friction_scale"] = (low, high, "fit, the residual's profile (Young's "
+                                       "modulus, grammage and the press offsets refitted at "
+                                       "each friction)" + (
             "" if determined["friction_scale"] else "; not determined: the profile stays "
             "within its 95% threshold to the scan's end, or the interval is wider than +-25%"))
     if thickness:
@@ -521,7 +558,8 @@ def _paper_with_calibration(start, swipes, values, widths, intervals, determined
     `intervals` maps a property to (low, high, source): the friction's profile interval
     (running to the fit's bound on a side where the residual stays flat), the thickness
     measured from depth; a property fitted without an interval keeps its fitted value (with
-    the others it reproduces the logged F/T); one not fitted keeps the start paper's value."""
+    the others it reproduces the logged F/T); one not fitted keeps the start paper's value,
+    the stated default."""
     from flipbot_jax.papers import CALIBRATION_FORMAT
 
     scale = dict(static_friction=start.static_friction, kinetic_friction=start.kinetic_friction)
@@ -539,7 +577,9 @@ def _paper_with_calibration(start, swipes, values, widths, intervals, determined
                 f"fit, jointly with the friction; not determined by one press depth (J^T J gave "
                 f"+- {widths[key]:.3g}, but fits of other logs of one paper scatter far wider)"))
         else:
-            entry = dict(value=value, interval_95=None, source=f"start paper '{start.name}'")
+            entry = dict(value=value, interval_95=None, source=(
+                f"default: start paper '{start.name}', the start that fitted the logs best; "
+                "not fitted, the swipe does not determine it"))
         props[name] = entry
     if "friction_scale" in intervals:   # the swipe meets the finger's friction, the static's
         props["kinetic_friction"] = dict(

@@ -227,10 +227,13 @@ def test_the_profile_interval_ends_are_refined_to_the_profiles_own_crossings(mon
 
     def interval():
         got = fit_module.friction_profile(best, ["friction_scale"], replay, swipes, print)
+        # the modulus and grammage are held by the fit: the value comes from the profile with
+        # them held, on the same grid
+        assert len(got["held_sum_sq"]) == len(got["held_scales"])
         return got["interval"], got["value"]
 
     (low, high), value = interval()
-    assert value == pytest.approx(s_best)
+    assert value == pytest.approx(s_best) and low <= value <= high
     assert low == pytest.approx(s_best - half, abs=0.05 * half)
     assert high == pytest.approx(s_best + half, abs=0.05 * half)
     monkeypatch.setattr(fit_module, "PROFILE_REFINE_ROUNDS", 0)

@@ -356,7 +356,9 @@ def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) ->
     with the friction the profile stays flat and the interval runs to the fit's bound; J^T J,
     a derivative at one point, does not see that. Where a scanned friction beats the
     optimiser's end by more than the threshold, the value moves to the profile's minimum
-    (`_profile_minimum`)."""
+    (`_profile_minimum`). Where the fit holds UNDETERMINED properties at a default, the value
+    is instead the minimum of a second profile on the same grid with them held (the friction
+    that goes with the defaults the paper keeps), and the interval is widened to hold it."""
     from scipy import stats
 
     start, values, bounds = best["start"], best["values"], best["bounds"]
@@ -367,13 +369,15 @@ def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) ->
     # determine, held by the fit at their defaults, so that the interval holds whatever they are
     others = [name for name in PROPERTIES if name != "friction_scale" and (
         name in fitted_names or name in UNDETERMINED)]
-    n, p, spot, k = len(swipes.page), len(others), swipes.spot, swipes.spots
-    low_q = np.array([bounds[name][0] for name in others])
-    high_q = np.array([bounds[name][1] for name in others])
+    held = [name for name in fitted_names if name != "friction_scale"]   # the fit's own model
+    n, spot, k = len(swipes.page), swipes.spot, swipes.spots
 
-    def profiled(scales):
-        """The refitted sum of squares at each friction scale of `scales`."""
-        g = len(scales)
+    def profiled(scales, others=others):
+        """The sum of squares at each friction scale of `scales`, `others` and the offsets
+        refitted."""
+        g, p = len(scales), len(others)
+        low_q = np.array([bounds[name][0] for name in others])
+        high_q = np.array([bounds[name][1] for name in others])
 
         def residuals(q, z):   # (g, 2n) whitened, at grid point i's properties q[i], offsets z[i]
             papers = [candidate_paper(start, values | dict(friction_scale=float(sc))
@@ -407,8 +411,12 @@ def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) ->
             damping = np.where(better, damping / 3, damping * 10)
         return ss
 
-    dof = max(2 * n - k - 1 - p, 1)
+    dof = max(2 * n - k - 1 - len(others), 1)
     f95 = float(stats.f.ppf(0.95, 1, dof))
+    conditional = None
+    if held != others:   # the value: the fit's own model, the defaults held, on the same grid
+        conditional = profiled(scales, held)
+        say("calibrate fit: friction profile at the held defaults done")
     points = dict(zip(scales.tolist(), profiled(scales).tolist()))
     say("calibrate fit: friction profile, grid done")
     for round_ in range(PROFILE_REFINE_ROUNDS + 1):
@@ -429,8 +437,13 @@ def friction_profile(best, fitted_names, replay: Replay, swipes: Swipes, say) ->
         points.update(zip(mids.tolist(), profiled(mids).tolist()))
         say(f"calibrate fit: friction profile, ends refined ({round_ + 1} of "
             f"{PROFILE_REFINE_ROUNDS})")
+    if conditional is not None:   # the friction that goes with the held defaults, inside
+        value = _profile_minimum(scales, conditional)
+        low, high = min(low, value), max(high, value)
     return dict(value=value, interval=(low, high), open_low=open_low, open_high=open_high,
-                scales=xs.tolist(), sum_sq=ss.tolist(), threshold=threshold, dof=dof)
+                scales=xs.tolist(), sum_sq=ss.tolist(), threshold=threshold, dof=dof,
+                held_scales=scales.tolist(),
+                held_sum_sq=None if conditional is None else conditional.tolist())
 
 
 def profile_interval(xs, ss, s0: float, threshold: float, bounds):

@@ -107,6 +107,7 @@ def main(argv=None):
                 "touch": (touch, touch_args, mo.swipe_steps),
                 "attempt": (attempt, (state, actions), mo.act_steps),
                 "step": (env.batch_step, (state, actions), mo.attempt_steps)}
+    cuda = ctypes.CDLL("libcuda.so.1") if args.profile_range else None
     for part in parts:
         fn, fn_args, steps = programs[part]
         t0 = time.time()
@@ -126,8 +127,7 @@ def main(argv=None):
         if args.trace:
             with jax.profiler.trace(os.path.join(args.trace, part), create_perfetto_trace=True):
                 jax.block_until_ready(compiled(*fn_args))
-        if args.profile_range:   # the CUDA driver's profiler range: ncu profiles this call only
-            cuda = ctypes.CDLL("libcuda.so.1")
+        if cuda:   # the CUDA driver's profiler range: ncu profiles this call only
             cuda.cuProfilerStart()
             jax.block_until_ready(compiled(*fn_args))
             cuda.cuProfilerStop()

@@ -92,10 +92,7 @@ for job in "$@"; do
               run "kernels_trace_$backend" 300 bench/env_breakdown.py --json --backend "$backend" \
                 --batch "$batch" --parts step --trace "$traces" "${sets[@]}"
               ncu=$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
-              metrics=gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed
-              metrics+=,lts__throughput.avg.pct_of_peak_sustained_elapsed
-              metrics+=,sm__throughput.avg.pct_of_peak_sustained_elapsed
-              metrics+=,sm__warps_active.avg.pct_of_peak_sustained_active,launch__grid_size
+              metrics=$(cd bench && python3 -c "import kernel_account as k; print(','.join(k.NCU_METRICS))")
               left=$(( end - $(date +%s) - 30 ))
               echo "== kernels_ncu $(date -u +%T) ($ncu, ${left}s)" >> "$log"
               timeout "$left" "$ncu" --clock-control none --profile-from-start off \

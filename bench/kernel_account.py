@@ -1,13 +1,12 @@
 """Where a traced call's GPU time goes, kernel by kernel, and how near each runs to the GPU's bounds.
 
     python bench/env_breakdown.py --backend warp --batch 16384 --parts step --trace TRACES
-    ncu --profile-from-start off --launch-count 400 --csv --page raw --metrics \\
-        gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed,\\
-        sm__throughput.avg.pct_of_peak_sustained_elapsed,\\
-        lts__throughput.avg.pct_of_peak_sustained_elapsed,\\
-        sm__warps_active.avg.pct_of_peak_sustained_active,launch__grid_size \\
+    ncu --profile-from-start off --launch-count 400 --csv --page raw --metrics NCU_METRICS \\
         python bench/env_breakdown.py ... --profile-range > ncu.csv
     python bench/kernel_account.py TRACES/step [--ncu ncu.csv] --json
+
+(`BACKEND=warp bench/gpu_session.sh OUT kernels` runs all three, NCU_METRICS' names joined by
+commas.)
 
 From the Perfetto trace that `jax.profiler` writes (every kernel of the device's streams, Warp's
 through its FFI calls too): the call's span on the device, the time some kernel ran (`busy`;
